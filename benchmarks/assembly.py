@@ -1,0 +1,70 @@
+"""Assembly throughput: non-zeros of -L assembled per second per rank, by stage.
+
+    ./run.sh python benchmarks/assembly.py [--dim 2] [--n 400] [--repeat 5]
+    mpiexec -n 2 .venv/bin/python benchmarks/assembly.py --dim 3 --n 60
+
+Prints a table (median over repeats, slowest rank) and writes benchmarks/out/assembly-*.json.
+"""
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+from mpi4py import MPI
+
+from sph_slepc.kernels import make_kernel
+from sph_slepc.laplacian import assemble_rows
+from sph_slepc.particles import Lattice, ownership_range
+from sph_slepc.petsc.matrix import create_matrix
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dim", type=int, default=2)
+    ap.add_argument("--n", type=int, default=400)
+    ap.add_argument("--h-over-dr", type=float, default=2.0)
+    ap.add_argument("--kernel", default="wendland-c2")
+    ap.add_argument("--jitter", type=float, default=0.0)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    comm = MPI.COMM_WORLD
+    lattice = Lattice(args.dim, args.n, jitter=args.jitter)
+    kernel = make_kernel(args.kernel, args.dim, args.h_over_dr)
+    N = lattice.n_particles
+    start, end = ownership_range(N, comm.rank, comm.size)
+    stages = {"particles": [], "rows (numpy)": [], "petsc matrix": [], "total": []}
+    for _ in range(args.repeat):
+        comm.Barrier()
+        t0 = time.perf_counter()
+        own = lattice.positions(np.arange(start, end))
+        cand = lattice.neighbour_candidates(start, end, kernel.support_radius)
+        src = lattice.positions(cand)
+        t1 = time.perf_counter()
+        rows = assemble_rows(kernel, lattice.volume, start, own, src, cand, N, lattice.box)
+        t2 = time.perf_counter()
+        mat = create_matrix(rows, comm)
+        t3 = time.perf_counter()
+        mat.destroy()
+        for key, dt in zip(stages, (t1 - t0, t2 - t1, t3 - t2, t3 - t0)):
+            stages[key].append(comm.allreduce(dt, op=MPI.MAX))
+    nnz_rank = comm.allreduce(rows.nnz, op=MPI.MAX)
+    if comm.rank == 0:
+        print(f"d = {args.dim}, n = {args.n}, N = {N}, {comm.size} ranks, {args.kernel}, h/δr = {args.h_over_dr}, "
+              f"jitter {args.jitter}: {nnz_rank} non-zeros on the busiest rank")
+        print(f"{'stage':<16}{'median s':>12}{'M nnz/s/rank':>16}")
+        table = {}
+        for key, times in stages.items():
+            med = float(np.median(times))
+            table[key] = {"median_s": med, "times_s": times, "nnz_per_s_per_rank": nnz_rank / med}
+            print(f"{key:<16}{med:12.4f}{nnz_rank / med / 1e6:16.2f}")
+        os.makedirs(os.path.join(os.path.dirname(__file__), "out"), exist_ok=True)
+        out = os.path.join(os.path.dirname(__file__), "out", f"assembly-d{args.dim}-n{args.n}-r{comm.size}.json")
+        with open(out, "w") as fh:
+            json.dump({"args": vars(args), "N": N, "ranks": comm.size, "nnz_busiest_rank": nnz_rank,
+                       "stages": table}, fh, indent=1)
+        print(f"written {out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# sph_slepc: set up on first use, then run.
+#   ./run.sh CASE.yaml [-n RANKS] [-- PETSC_OPTIONS...]   run a case under mpiexec (2 ranks by default)
+#   ./run.sh test [PYTEST_ARGS...]                        the test suite, serial and with 2 ranks
+#   ./run.sh theory --dim D --n N --kernel NAME --h-over-dr H [--json]
+#   ./run.sh python ARGS...                               the environment's Python (benchmarks, scripts)
+# Set-up (idempotent, skipped when done): Debian's PETSc/SLEPc/mpi4py and OpenBLAS, a virtual
+# environment .venv beside this script made from Debian's Python with the system site packages,
+# and this package installed into it (editable) with its test extras.
+set -euo pipefail
+
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+venv="$here/.venv"
+system_python=/usr/bin/python3
+debian_packages=(python3-petsc4py python3-slepc4py python3-mpi4py python3-venv python3-numpy
+                 python3-scipy python3-h5py python3-yaml python3-matplotlib libopenblas0 openmpi-bin)
+
+say() { printf 'run.sh: %s\n' "$*" >&2; }
+die() { say "$*"; exit 2; }
+
+install_system_packages() {
+    local missing
+    missing=$(dpkg-query -W -f='${Status} ${Package}\n' "${debian_packages[@]}" 2>/dev/null \
+              | awk '$3 != "installed" {print $4}'; \
+              for p in "${debian_packages[@]}"; do dpkg-query -W "$p" >/dev/null 2>&1 || echo "$p"; done)
+    missing=$(echo "$missing" | sort -u | xargs)
+    [ -z "$missing" ] && return 0
+    command -v apt-get >/dev/null || die "PETSc/SLEPc are missing and this is not Debian: see README, 'Other machines'"
+    local sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo=sudo
+    say "installing Debian packages: $missing"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends $missing >/dev/null
+}
+
+find_petsc() {
+    # PETSC_DIR / SLEPC_DIR of Debian's real-scalar build, whatever its version (or the user's own)
+    if [ -z "${PETSC_DIR:-}" ]; then
+        PETSC_DIR=$(ls -d /usr/lib/petscdir/petsc*/*-real 2>/dev/null | sort -V | tail -n 1)
+        [ -n "$PETSC_DIR" ] || die "no PETSc found in /usr/lib/petscdir; set PETSC_DIR"
+    fi
+    if [ -z "${SLEPC_DIR:-}" ]; then
+        SLEPC_DIR=$(ls -d /usr/lib/slepcdir/slepc*/*-real 2>/dev/null | sort -V | tail -n 1)
+        [ -n "$SLEPC_DIR" ] || die "no SLEPc found in /usr/lib/slepcdir; set SLEPC_DIR"
+    fi
+    export PETSC_DIR SLEPC_DIR
+}
+
+make_venv() {
+    [ -x "$venv/bin/python" ] || "$system_python" -m venv --system-site-packages "$venv"
+    # Debian's petsc4py/slepc4py live under PETSC_DIR/SLEPC_DIR: put them on the venv's path.
+    local site
+    site=$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+    printf '%s\n' "$PETSC_DIR/lib/python3/dist-packages" "$SLEPC_DIR/lib/python3/dist-packages" \
+        > "$site/sph_slepc_petsc_paths.pth"
+    local want stamp="$venv/.sph_slepc-installed"
+    want=$(cat "$here/pyproject.toml" | sha256sum | cut -c1-16)
+    if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+        say "installing sph_slepc into $venv"
+        "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
+            -e "$here[test]"
+        echo "$want" > "$stamp"
+    fi
+}
+
+setup() {
+    install_system_packages
+    find_petsc
+    make_venv
+    export PATH="$venv/bin:$PATH"
+    # Open MPI: allow root, more ranks than cores, and containers without ptrace (CMA)
+    if [ "$(id -u)" -eq 0 ]; then
+        export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+    fi
+    export OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
+    # one BLAS thread per MPI rank
+    export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1}
+}
+
+run_tests() {
+    cd "$here"
+    say "tests, serial"
+    python -m pytest -q "$@"
+    say "tests, mpiexec -n 2 (rank 1's output in $here/.pytest-rank1.log)"
+    local status=0
+    mpiexec -n 2 bash -c 'if [ "${OMPI_COMM_WORLD_RANK:-0}" = 0 ]; then exec "$@"; else exec "$@" > "'"$here"'/.pytest-rank1.log" 2>&1; fi' \
+        _ python -m pytest -q -p no:cacheprovider --color=no "$@" || status=$?
+    if [ "$status" -ne 0 ]; then
+        say "the 2-rank run failed; rank 1 said:"
+        tail -n 60 "$here/.pytest-rank1.log" >&2 || true
+    fi
+    return "$status"
+}
+
+run_case() {
+    local case=$1 ranks=2
+    shift
+    local petsc=()
+    while [ $# -gt 0 ]; do
+        case "$1" in
+            -n) [ $# -ge 2 ] || die "-n needs a number of ranks"; ranks=$2; shift 2 ;;
+            --) shift; petsc=("$@"); break ;;
+            *) petsc+=("$1"); shift ;;
+        esac
+    done
+    [[ "$ranks" =~ ^[1-9][0-9]*$ ]] || die "-n: a positive number of ranks, not '$ranks'"
+    exec mpiexec -n "$ranks" python -m sph_slepc "$case" "${petsc[@]}"
+}
+
+[ $# -ge 1 ] || { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+setup
+case "$1" in
+    test) shift; run_tests "$@" ;;
+    theory) exec python -m sph_slepc "$@" ;;
+    python) shift; exec python "$@" ;;
+    setup) ;;
+    *) [ -f "$1" ] || die "$1: no such case file (usage: ./run.sh CASE.yaml [-n RANKS] [-- PETSc options])"
+       run_case "$@" ;;
+esac

@@ -1,0 +1,129 @@
+"""Command line: ``python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [PETSc options]`` and
+``python -m sph_slepc theory ...``.  The only module that touches ``COMM_WORLD``.
+
+Exit status: 0 done; 1 a solver did not converge (no results file is written); 2 bad input
+(one line on stderr naming the file, the key and what is allowed; nothing is computed).
+"""
+from __future__ import annotations
+
+import sys
+
+USAGE = (
+    "usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [PETSc options]\n"
+    "       python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--json]"
+)
+
+
+class UsageError(ValueError):
+    pass
+
+
+def split_petsc_options(argv: list[str]) -> dict[str, str]:
+    """``['-eps_tol', '1e-8', '-eps_view']`` -> ``{'eps_tol': '1e-8', 'eps_view': ''}``."""
+    out, i = {}, 0
+    while i < len(argv):
+        key = argv[i]
+        if not _is_option(key):
+            raise UsageError(f"PETSc option expected, got {key!r} (options look like -eps_tol 1e-8)")
+        value = ""
+        if i + 1 < len(argv) and not _is_option(argv[i + 1]):
+            value = argv[i + 1]
+            i += 1
+        out[key.lstrip("-")] = value
+        i += 1
+    return out
+
+
+def _is_option(word: str) -> bool:
+    if not word.startswith("-") or len(word) < 2:
+        return False
+    try:
+        float(word)
+        return False  # a negative number is a value
+    except ValueError:
+        return True
+
+
+def parse_args(argv: list[str]) -> tuple[str, str | None, bool, list[str]]:
+    """(case path, output override, quiet, PETSc arguments)."""
+    if not argv or argv[0] in ("-h", "--help"):
+        raise UsageError(USAGE)
+    case, output, quiet, rest = argv[0], None, False, []
+    i = 1
+    while i < len(argv):
+        word = argv[i]
+        if word == "--output":
+            if i + 1 >= len(argv):
+                raise UsageError("--output needs a file name")
+            output, i = argv[i + 1], i + 2
+        elif word.startswith("--output="):
+            output, i = word.split("=", 1)[1], i + 1
+        elif word == "--quiet":
+            quiet, i = True, i + 1
+        else:
+            rest.append(word)
+            i += 1
+    split_petsc_options(rest)  # syntax check now, before any heavy work
+    return case, output, quiet, rest
+
+
+def main(argv: list[str]) -> int:
+    if argv and argv[0] == "theory":
+        from .theory_cli import main as theory_main
+
+        return theory_main(argv[1:])
+    try:
+        case_path, output, quiet, petsc_args = parse_args(argv)
+    except UsageError as exc:
+        print(f"sph_slepc: {exc}", file=sys.stderr)
+        return 2
+
+    import petsc4py
+
+    petsc4py.init([sys.argv[0]] + petsc_args)
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    from .config import CaseError, check_output_writable, check_particles, load_case
+
+    try:
+        case = load_case(case_path, output)
+        check_output_writable(case)
+        check_particles(case)
+    except CaseError as exc:
+        if comm.rank == 0:
+            print(f"sph_slepc: {exc}", file=sys.stderr)
+        return 2
+
+    from .pipeline import NotConvergedError, run_case
+    from .results import write_results
+
+    try:
+        results = run_case(case, comm, split_petsc_options(petsc_args), quiet=quiet)
+    except NotConvergedError as exc:
+        if comm.rank == 0:
+            print(f"sph_slepc: {case.path}: {exc}; no results written", file=sys.stderr)
+        return 1
+    if comm.rank == 0:
+        write_results(results, case.output.file)
+        if not quiet:
+            print(f"results written to {case.output.file}", flush=True)
+        if case.output.plots:
+            from .plots import write_plots
+
+            for path in write_plots(case.output.file):
+                if not quiet:
+                    print(f"plot written to {path}", flush=True)
+        if case.output.eigenvectors:
+            from .paraview import write_modes
+
+            path = write_modes(case.output.file)
+            if not quiet:
+                print(f"eigenmodes for ParaView written to {path}", flush=True)
+    comm.Barrier()
+    return 0
+
+
+def entry_point() -> None:
+    """The ``sph-slepc`` console script."""
+    sys.exit(main(sys.argv[1:]))

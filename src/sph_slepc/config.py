@@ -1,0 +1,330 @@
+"""Case files: parsed and validated once, into typed objects, before any heavy work.
+
+``SCHEMA`` below is the one place where the keys, their types, ranges and defaults are
+defined (a test checks that the README's table names every key).  Every error is a
+``CaseError`` whose message is one line: ``FILE: KEY: what is wrong (what is allowed)``.
+Relative paths of particle files are taken from the case file's folder; the output file is
+relative to the working directory.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import yaml
+
+from .kernels import KERNEL_NAMES
+from .particles import PACKINGS, FileParticles, Lattice
+
+SPECTRUM_MODES = ("none", "full", "density")
+CONSTANT_MODES = ("deflate", "pin")
+THEORY_MODES = ("auto", "off")
+PARTICLE_KINDS = ("lattice", "file")
+
+#: Largest N for which ``spectrum: full`` is allowed (dense LAPACK: 8 N² bytes, O(N³) time).
+FULL_SPECTRUM_MAX = 12000
+
+
+class CaseError(ValueError):
+    """A case file that cannot be run; the message is one line naming file and key."""
+
+
+@dataclass(frozen=True)
+class KernelSpec:
+    name: str = "wendland-c2"
+    h_over_dr: float = 2.0
+
+
+@dataclass(frozen=True)
+class DensitySpec:
+    """Spectral density by the kernel polynomial method (Chebyshev moments, Jackson damping)."""
+
+    moments: int = 200
+    vectors: int = 20
+    points: int = 400
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class SolveSpec:
+    extremes: bool = True
+    spectrum: str = "none"
+    tol: float = 1.0e-10
+    constant_mode: str = "deflate"
+    lambda_max_ncv: int = 64
+    density: DensitySpec = field(default_factory=DensitySpec)
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    file: str
+    eigenvectors: bool = False
+    plots: bool = True
+
+
+@dataclass(frozen=True)
+class Case:
+    path: str
+    text: str
+    name: str
+    particles: Lattice | FileParticles
+    kernel: KernelSpec
+    solve: SolveSpec
+    theory: str
+    output: OutputSpec
+
+    @property
+    def h(self) -> float:
+        """Smoothing length h = (h/δr) δr."""
+        return self.kernel.h_over_dr * self.particles.spacing
+
+
+# -- the schema: key -> (checker, default, help).  A default of REQUIRED must be given. -------
+REQUIRED = object()
+
+
+class _Check:
+    """Validators that return the value or raise ValueError('what is allowed')."""
+
+    @staticmethod
+    def integer(lo=None, hi=None):
+        def check(v):
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f"must be an integer{_range(lo, hi)}")
+            if (lo is not None and v < lo) or (hi is not None and v > hi):
+                raise ValueError(f"must be an integer{_range(lo, hi)}")
+            return v
+
+        return check
+
+    @staticmethod
+    def number(lo=None, hi=None, lo_open=False, hi_open=False):
+        def check(v):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"must be a number{_range(lo, hi, lo_open, hi_open)}")
+            v = float(v)
+            bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
+            bad_hi = hi is not None and (v >= hi if hi_open else v > hi)
+            if bad_lo or bad_hi or v != v:
+                raise ValueError(f"must be a number{_range(lo, hi, lo_open, hi_open)}")
+            return v
+
+        return check
+
+    @staticmethod
+    def boolean(v):
+        if not isinstance(v, bool):
+            raise ValueError("must be true or false")
+        return v
+
+    @staticmethod
+    def choice(*allowed):
+        def check(v):
+            if v not in allowed:
+                raise ValueError(f"must be one of {', '.join(map(str, allowed))}")
+            return v
+
+        return check
+
+    @staticmethod
+    def theory(v):
+        # YAML 1.1 reads a bare ``off`` as false (and ``on`` as true)
+        v = {False: "off", True: "auto"}.get(v, v) if isinstance(v, bool) else v
+        return _Check.choice(*THEORY_MODES)(v)
+
+    @staticmethod
+    def string(v):
+        if not isinstance(v, str) or not v:
+            raise ValueError("must be a non-empty string")
+        return v
+
+    @staticmethod
+    def lengths(v):
+        if not isinstance(v, list) or not v or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v
+        ):
+            raise ValueError("must be a list of positive numbers, one per dimension")
+        return tuple(float(x) for x in v)
+
+
+def _range(lo, hi, lo_open=False, hi_open=False):
+    if lo is None and hi is None:
+        return ""
+    if hi is None:
+        return f" {'>' if lo_open else '≥'} {lo}"
+    if lo is None:
+        return f" {'<' if hi_open else '≤'} {hi}"
+    return f" in {'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+
+
+C = _Check
+SCHEMA: dict[str, dict[str, tuple]] = {
+    "": {
+        "name": (C.string, None, "case name; default: the case file's stem"),
+        "particles": (dict, REQUIRED, "the particle set"),
+        "kernel": (dict, {}, "the smoothing kernel"),
+        "solve": (dict, {}, "what to compute"),
+        "theory": (C.theory, "auto", "auto: exact and approximate theory beside the numbers; off"),
+        "output": (dict, {}, "what to write"),
+    },
+    "particles": {
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, "lattice, or file (read by meshio)"),
+    },
+    "particles/lattice": {
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
+        "dim": (C.integer(1, 3), REQUIRED, "space dimension d"),
+        "n": (C.integer(2), REQUIRED, "cells per direction (N = basis · n^d)"),
+        "spacing": (C.number(0, lo_open=True), 1.0, "δr; particle volume V = δr^d"),
+        "periodic": (C.boolean, True, "false: free-surface boundaries"),
+        "packing": (C.choice(*PACKINGS), "cubic", "cubic (any d), hexagonal (2-D), bcc, fcc (3-D)"),
+        "jitter": (C.number(0.0, 0.5, hi_open=True), 0.0, "random displacement radius / δr"),
+        "seed": (C.integer(0), 0, "seed of the jitter"),
+    },
+    "particles/file": {
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
+        "path": (C.string, REQUIRED, "any point file meshio reads; relative to the case file"),
+        "dim": (C.integer(1, 3), REQUIRED, "use the first d coordinates"),
+        "spacing": (C.number(0, lo_open=True), REQUIRED, "δr; particle volume V = δr^d"),
+        "box": (C.lengths, None, "periodic box side lengths (origin 0); absent: free surface"),
+    },
+    "kernel": {
+        "name": (C.choice(*KERNEL_NAMES), "wendland-c2", "the smoothing kernel"),
+        "h_over_dr": (C.number(0, 20, lo_open=True), 2.0, "h/δr"),
+    },
+    "solve": {
+        "extremes": (C.boolean, True, "λ_min (constant mode removed), λ_max and κ"),
+        "spectrum": (C.choice(*SPECTRUM_MODES), "none", f"full: all N (N ≤ {FULL_SPECTRUM_MAX}); density: KPM"),
+        "tol": (C.number(1e-15, 1e-2), 1.0e-10, "SLEPc relative residual tolerance"),
+        "constant_mode": (C.choice(*CONSTANT_MODES), "deflate", "deflate the constant, or pin particle 0"),
+        "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
+        "density": (dict, {}, "spectral-density settings"),
+    },
+    "solve/density": {
+        "moments": (C.integer(10, 100000), 200, "Chebyshev moments"),
+        "vectors": (C.integer(1, 10000), 20, "random probe vectors"),
+        "points": (C.integer(10, 100000), 400, "points of the density curve"),
+        "seed": (C.integer(0), 0, "seed of the probe vectors"),
+    },
+    "output": {
+        "file": (C.string, None, "results file; default results/NAME.h5 (relative to the working directory)"),
+        "eigenvectors": (C.boolean, False, "store the extreme eigenvectors (HDF5 + XDMF for ParaView)"),
+        "plots": (C.boolean, True, "PNG plots beside the results file"),
+    },
+}
+
+
+def _section(path: str, where: str, data, schema: dict) -> dict:
+    if not isinstance(data, dict):
+        raise CaseError(f"{path}: {where or 'top level'}: must be a mapping of keys")
+    out = {}
+    for key in data:
+        if key not in schema:
+            raise CaseError(
+                f"{path}: {_key(where, key)}: unknown key (allowed: {', '.join(schema)})"
+            )
+    for key, (check, default, _) in schema.items():
+        if key not in data or data[key] is None:
+            if default is REQUIRED:
+                raise CaseError(f"{path}: {_key(where, key)}: missing (required)")
+            out[key] = default
+            continue
+        value = data[key]
+        if check is dict:
+            if not isinstance(value, dict):
+                raise CaseError(f"{path}: {_key(where, key)}: must be a mapping of keys")
+            out[key] = value
+            continue
+        try:
+            out[key] = check(value)
+        except ValueError as exc:
+            raise CaseError(f"{path}: {_key(where, key)}: {exc} (got {value!r})") from None
+    return out
+
+
+def _key(where: str, key: str) -> str:
+    return f"{where}.{key}" if where else key
+
+
+def load_case(path: str, output_override: str | None = None) -> Case:
+    """Read and validate a case file; raises CaseError with a one-line message."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot read the case file ({exc.strerror})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise CaseError(f"{path}: not valid YAML{where}") from None
+    top = _section(path, "", raw if raw is not None else {}, SCHEMA[""])
+    particles_raw = top["particles"]
+    kind = _section(path, "particles", {"kind": particles_raw.get("kind")}, SCHEMA["particles"])["kind"]
+    p = _section(path, "particles", particles_raw, SCHEMA[f"particles/{kind}"])
+    kernel = KernelSpec(**_section(path, "kernel", top["kernel"], SCHEMA["kernel"]))
+    solve = _section(path, "solve", top["solve"], SCHEMA["solve"])
+    solve["density"] = DensitySpec(**_section(path, "solve.density", solve["density"], SCHEMA["solve/density"]))
+    solve = SolveSpec(**solve)
+    output = _section(path, "output", top["output"], SCHEMA["output"])
+    name = top["name"] or os.path.splitext(os.path.basename(path))[0]
+
+    if kind == "lattice":
+        try:
+            particles = Lattice(
+                dim=p["dim"], n=p["n"], spacing=p["spacing"], periodic=p["periodic"],
+                packing=p["packing"], jitter=p["jitter"], seed=p["seed"],
+            )
+        except ValueError as exc:
+            raise CaseError(f"{path}: particles.packing: {exc}") from None
+    else:
+        file_path = p["path"]
+        if not os.path.isabs(file_path):
+            file_path = os.path.join(os.path.dirname(os.path.abspath(path)), file_path)
+        if p["box"] is not None and len(p["box"]) != p["dim"]:
+            raise CaseError(f"{path}: particles.box: needs {p['dim']} lengths, one per dimension (got {len(p['box'])})")
+        particles = FileParticles(file_path, p["dim"], p["spacing"], p["box"])
+        if not os.path.isfile(file_path):
+            raise CaseError(f"{path}: particles.path: no such file {file_path}")
+
+    if solve.spectrum == "full" and kind == "lattice" and particles.n_particles > FULL_SPECTRUM_MAX:
+        raise CaseError(
+            f"{path}: solve.spectrum: full needs N ≤ {FULL_SPECTRUM_MAX} (N = {particles.n_particles}); use density"
+        )
+    if not solve.extremes and solve.spectrum == "none":
+        raise CaseError(f"{path}: solve: nothing to compute (set extremes: true or spectrum: full|density)")
+
+    out_file = output_override or output["file"] or os.path.join("results", f"{name}.h5")
+    output = OutputSpec(file=out_file, eigenvectors=output["eigenvectors"], plots=output["plots"])
+    return Case(
+        path=path, text=text, name=name, particles=particles,
+        kernel=kernel, solve=solve, theory=top["theory"], output=output,
+    )
+
+
+def check_output_writable(case: Case) -> None:
+    """Create the output folder if needed and make sure a file can be written there."""
+    folder = os.path.dirname(os.path.abspath(case.output.file))
+    key = "output.file"
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as exc:
+        raise CaseError(f"{case.path}: {key}: cannot create folder {folder} ({exc.strerror})") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise CaseError(f"{case.path}: {key}: folder {folder} is not writable")
+    if os.path.isdir(case.output.file):
+        raise CaseError(f"{case.path}: {key}: {case.output.file} is a folder, not a file")
+
+
+def check_particles(case: Case) -> None:
+    """Read a particle file now, so that a bad one fails before any heavy work."""
+    if isinstance(case.particles, FileParticles):
+        from .particles import ParticleFileError
+
+        try:
+            case.particles.check()
+        except ParticleFileError as exc:
+            raise CaseError(f"{case.path}: particles.path: {exc}") from None
+        n = case.particles.n_particles
+        if case.solve.spectrum == "full" and n > FULL_SPECTRUM_MAX:
+            raise CaseError(f"{case.path}: solve.spectrum: full needs N ≤ {FULL_SPECTRUM_MAX} (N = {n}); use density")

@@ -1,0 +1,43 @@
+"""Neighbour search with periodic images (plain NumPy/SciPy, no MPI)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def periodic_images(positions: np.ndarray, index: np.ndarray, box, radius: float):
+    """Pad ``positions`` (inside ``[0, box)``) with every periodic image within ``radius`` of the
+    box, axis by axis (corners come from the earlier axes' copies).  Layers of images are added
+    until ``radius`` is covered, so a support larger than half the box, or than the box, gets
+    every image.  Returns the padded positions and the global index of each copy."""
+    if box is None:
+        return positions, index
+    x, idx = positions, index
+    for axis, length in enumerate(np.asarray(box, dtype=float)):
+        layers = int(math.ceil(radius / length))
+        parts_x, parts_i = [x], [idx]
+        for m in range(1, layers + 1):
+            for sign in (1.0, -1.0):
+                shifted = x[:, axis] + sign * m * length
+                keep = (shifted > -radius) & (shifted < length + radius)
+                if np.any(keep):
+                    copy = x[keep].copy()
+                    copy[:, axis] = shifted[keep]
+                    parts_x.append(copy)
+                    parts_i.append(idx[keep])
+        x, idx = np.concatenate(parts_x), np.concatenate(parts_i)
+    return x, idx
+
+
+def pairs_within(targets: np.ndarray, sources: np.ndarray, radius: float):
+    """All pairs (i, j, |t_i - s_j|) with distance < ``radius``: target rows i, source rows j."""
+    tree_t = cKDTree(targets)
+    tree_s = cKDTree(sources)
+    coo = tree_t.sparse_distance_matrix(tree_s, radius, output_type="ndarray")
+    i = coo["i"].astype(np.int64)
+    j = coo["j"].astype(np.int64)
+    r = coo["v"]
+    inside = r < radius
+    return i[inside], j[inside], r[inside]

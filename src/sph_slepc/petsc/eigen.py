@@ -1,0 +1,164 @@
+"""Extreme eigenvalues of -L with SLEPc.
+
+Each solve has an options prefix (``lambda_min_``, ``lambda_max_``).  Its settings are merged,
+lowest priority first, from the case file, the plain command-line options (``-eps_tol``,
+``-st_type``, … apply to every solve) and the prefixed ones (``-lambda_max_eps_tol``), written
+to the options database before ``setFromOptions()`` and removed afterwards.
+"""
+from __future__ import annotations
+
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from petsc4py import PETSc
+from slepc4py import SLEPc
+
+#: Option families that a plain command-line option passes on to every solve.
+SOLVER_FAMILIES = ("eps_", "st_", "ksp_", "pc_", "bv_", "ds_", "rg_", "mat_mumps_")
+
+_REASONS = {getattr(SLEPc.EPS.ConvergedReason, k): k for k in dir(SLEPc.EPS.ConvergedReason) if k.isupper()}
+
+
+class NotConvergedError(RuntimeError):
+    """SLEPc stopped without the wanted eigenvalue."""
+
+
+@dataclass
+class EigenSolve:
+    """One eigenvalue with what it took to get it."""
+
+    name: str
+    value: float
+    method: str
+    which: str
+    tol: float
+    max_it: int
+    iterations: int
+    converged_reason: str
+    n_converged: int
+    residual_norm: float  # ||A x - λ x|| / ||x||
+    relative_residual: float  # residual_norm / |λ|
+    ncv: int
+    deflation_dim: int
+    matrix_size: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def merged_options(prefix: str, case_defaults: dict[str, str], user: dict[str, str]) -> dict[str, str]:
+    """Options for one solve: case defaults < plain user options < prefixed user options."""
+    merged = {prefix + k: str(v) for k, v in case_defaults.items()}
+    for key, value in user.items():
+        if key.startswith(SOLVER_FAMILIES):
+            merged[prefix + key] = value
+    for key, value in user.items():
+        if key.startswith(prefix):
+            merged[key] = value
+    return merged
+
+
+@contextmanager
+def options_in_database(options: dict[str, str]):
+    """Put ``options`` in PETSc's database for the duration, restoring what was there."""
+    db = PETSc.Options()
+    saved = {k: db.getString(k) for k in options if db.hasName(k)}
+    for key, value in options.items():
+        db.setValue(key, value)
+    try:
+        yield
+    finally:
+        for key in options:
+            db.delValue(key)
+        for key, value in saved.items():
+            db.setValue(key, value)
+
+
+def solve_extreme(
+    mat: PETSc.Mat,
+    name: str,
+    which: str,
+    tol: float,
+    deflation: list[PETSc.Vec] = (),
+    case_options: dict[str, str] | None = None,
+    user_options: dict[str, str] | None = None,
+    return_vector: bool = False,
+):
+    """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
+    orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
+    ``return_vector``); raises NotConvergedError naming SLEPc's reason."""
+    prefix = name + "_"
+    n = mat.getSize()[0]
+    defaults = {"eps_type": "krylovschur", "eps_tol": repr(float(tol))}
+    defaults.update(case_options or {})
+    eps = SLEPc.EPS().create(comm=mat.getComm())
+    try:
+        eps.setOperators(mat)
+        eps.setProblemType(SLEPc.EPS.ProblemType.HEP)
+        eps.setWhichEigenpairs(
+            SLEPc.EPS.Which.SMALLEST_REAL if which == "smallest" else SLEPc.EPS.Which.LARGEST_REAL
+        )
+        room = n - len(deflation)
+        if room < 1:
+            raise NotConvergedError(f"{name}: no eigenvalue left once {len(deflation)} null vectors are removed")
+        eps.setDimensions(nev=1, ncv=min(room, max(16, int(defaults.pop("ncv", 16)))))
+        if deflation:
+            eps.setDeflationSpace(list(deflation))
+        eps.setOptionsPrefix(prefix)
+        with options_in_database(merged_options(prefix, defaults, user_options or {})):
+            eps.setFromOptions()
+        eps.solve()
+        reason = eps.getConvergedReason()
+        n_conv = eps.getConverged()
+        tol_used, max_it = eps.getTolerances()
+        its = eps.getIterationNumber()
+        if reason < 0 or n_conv < 1:
+            raise NotConvergedError(
+                f"{name}: SLEPc did not converge ({_REASONS.get(reason, reason)}) after {its} iterations "
+                f"(tolerance {tol_used:g}, max_it {max_it}, {n_conv} converged); raise "
+                f"-{prefix}eps_max_it or -{prefix}eps_ncv"
+            )
+        x = mat.createVecRight()
+        value = complex(eps.getEigenpair(0, x)).real
+        residual = mat.createVecRight()
+        x.scale(1.0 / x.norm())
+        mat.mult(x, residual)
+        residual.axpy(-value, x)
+        res_norm = residual.norm()
+        residual.destroy()
+        ncv = eps.getDimensions()[1]
+        method = f"{eps.getType()}/{eps.getST().getType()}"
+        solve = EigenSolve(
+            name=name,
+            value=value,
+            method=method,
+            which=which,
+            tol=float(tol_used),
+            max_it=int(max_it),
+            iterations=int(its),
+            converged_reason=_REASONS.get(reason, str(reason)),
+            n_converged=int(n_conv),
+            residual_norm=float(res_norm),
+            relative_residual=float(res_norm / abs(value)) if value else float("inf"),
+            ncv=int(ncv),
+            deflation_dim=len(deflation),
+            matrix_size=int(n),
+        )
+        if return_vector:
+            return solve, x
+        x.destroy()
+        return solve
+    finally:
+        eps.destroy()
+
+
+def full_spectrum(mat: PETSc.Mat) -> np.ndarray:
+    """All eigenvalues, ascending, by LAPACK's dense symmetric solver on the gathered matrix
+    (on rank 0, broadcast to all ranks)."""
+    from .matrix import gather_dense
+
+    comm = mat.getComm().tompi4py()
+    dense = gather_dense(mat)
+    values = np.linalg.eigvalsh(dense) if comm.rank == 0 else None
+    return comm.bcast(values, root=0)

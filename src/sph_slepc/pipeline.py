@@ -1,0 +1,187 @@
+"""The main job: a validated case -> distributed -L -> SLEPc extremes (and spectrum) -> Results.
+
+``run_case(case, comm)`` is collective over ``comm``; it never touches ``COMM_WORLD``.
+"""
+from __future__ import annotations
+
+import time
+from contextlib import contextmanager
+
+import numpy as np
+from mpi4py import MPI
+from petsc4py import PETSc
+from slepc4py import SLEPc
+
+from . import __version__
+from .config import Case
+from .kernels import make_kernel
+from .laplacian import assemble_rows
+from .particles import ownership_range
+from .petsc.components import connected_components
+from .petsc.eigen import NotConvergedError, full_spectrum, solve_extreme
+from .petsc.matrix import constant_vector, create_matrix, indicator_vectors
+from .petsc.spectrum import gershgorin_upper, kpm_density
+from .results import Results
+
+
+class Reporter:
+    """Prints on rank 0 only."""
+
+    def __init__(self, comm: MPI.Comm, quiet: bool = False):
+        self.comm, self.quiet = comm, quiet
+
+    def __call__(self, message: str) -> None:
+        if not self.quiet and self.comm.rank == 0:
+            print(message, flush=True)
+
+
+@contextmanager
+def _timed(timings: dict, stage: str, comm: MPI.Comm):
+    t0 = time.perf_counter()
+    yield
+    timings[stage] = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
+
+
+def _gather(comm: MPI.Comm, local: np.ndarray) -> np.ndarray | None:
+    parts = comm.gather(local, root=0)
+    return np.concatenate(parts) if comm.rank == 0 else None
+
+
+def _vector_on_root(vec: PETSc.Vec, comm: MPI.Comm) -> np.ndarray | None:
+    return _gather(comm, vec.getArray().copy())
+
+
+def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
+    """-L without row and column 0 (the paper's pinned pressure), and the indicators of the
+    components that do not contain particle 0 (still null vectors of the pinned matrix)."""
+    start, end = mat.getOwnershipRange()
+    keep = np.arange(max(start, 1), end, dtype=PETSc.IntType)
+    index_set = PETSc.IS().createGeneral(keep, comm=mat.getComm())
+    sub = mat.createSubMatrix(index_set, index_set)
+    index_set.destroy()
+    sub_labels = labels[1:] if start == 0 and end > 0 else labels
+    vectors = indicator_vectors(sub, sub_labels, n_components)
+    comm = mat.getComm().tompi4py()
+    label_of_zero = comm.bcast(labels[0] if start == 0 and end > 0 else None, root=0)
+    return sub, [v for c, v in enumerate(vectors) if c != label_of_zero]
+
+
+def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quiet: bool = False) -> Results:
+    """Run ``case`` on ``comm``; ``petsc_options`` (``{'eps_tol': '1e-8', ...}``) are the user's
+    solver options, overriding the case file (plain: every solve; prefixed: one solve)."""
+    say = Reporter(comm, quiet)
+    particles = case.particles
+    kernel = make_kernel(case.kernel.name, particles.dim, case.kernel.h_over_dr, particles.spacing)
+    n_global = particles.n_particles
+    start, end = ownership_range(n_global, comm.rank, comm.size)
+    timings: dict[str, float] = {}
+    say(f"{case.name}: N = {n_global} particles in d = {particles.dim}, {kernel.name}, "
+        f"h/δr = {case.kernel.h_over_dr:g}, {'periodic' if particles.periodic else 'free surface'}, "
+        f"{comm.size} rank{'s' if comm.size > 1 else ''}")
+
+    with _timed(timings, "assembly", comm):
+        own = particles.positions(np.arange(start, end))
+        candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
+        rows = assemble_rows(
+            kernel, particles.volume, start, own, particles.positions(candidates), candidates,
+            n_global, particles.box,
+        )
+        mat = create_matrix(rows, comm)
+    nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
+    say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
+
+    with _timed(timings, "components", comm):
+        n_components, labels = connected_components(mat)
+    if n_components > 1:
+        say(f"  the neighbour graph has {n_components} connected components: "
+            f"{n_components - 1} extra null vectors are deflated as well")
+    null_space = [constant_vector(mat)] if n_components == 1 else indicator_vectors(mat, labels, n_components)
+
+    results = Results(
+        case_name=case.name, case_text=case.text, n_particles=n_global, dim=particles.dim,
+        mpi_size=comm.size, kernel=kernel.name, h_over_dr=case.kernel.h_over_dr,
+        spacing=particles.spacing, sigma=kernel.sigma, F_inf=kernel.F_inf,
+        periodic=particles.periodic, n_components=n_components, nnz=nnz,
+        operator="pinned" if case.solve.constant_mode == "pin" else "deflated",
+        timings=timings,
+        versions={
+            "petsc": "%d.%d.%d" % PETSc.Sys.getVersion(),
+            "slepc": "%d.%d.%d" % SLEPc.Sys.getVersion(),
+        },
+    )
+    results.positions = _gather(comm, own)
+    results.volumes = None if comm.rank else np.full(n_global, particles.volume)
+    results.source_index = getattr(particles, "source_index", None) if comm.rank == 0 else None
+
+    operator, deflation = mat, null_space
+    if case.solve.constant_mode == "pin":
+        operator, deflation = _pinned(mat, labels, n_components)
+
+    vectors = {}
+    if case.solve.extremes:
+        solves = {}
+        with _timed(timings, "lambda_min", comm):
+            solves["lambda_min"], vectors["lambda_min"] = solve_extreme(
+                operator, "lambda_min", "smallest", case.solve.tol, deflation,
+                user_options=petsc_options, return_vector=True,
+            )
+        with _timed(timings, "lambda_max", comm):
+            solves["lambda_max"], vectors["lambda_max"] = solve_extreme(
+                operator, "lambda_max", "largest", case.solve.tol,
+                case_options={"ncv": case.solve.lambda_max_ncv},
+                user_options=petsc_options, return_vector=True,
+            )
+        results.solves = {k: v.as_dict() for k, v in solves.items()}
+        results.lambda_min = solves["lambda_min"].value
+        results.lambda_max = solves["lambda_max"].value
+        results.condition_number = results.lambda_max / results.lambda_min
+        for k in ("lambda_min", "lambda_max"):
+            s = solves[k]
+            say(f"  {k} = {s.value:.15g}  ({s.method}, {s.iterations} it, residual {s.relative_residual:.1e}, "
+                f"{timings[k]:.3f} s)")
+        say(f"  condition_number = {results.condition_number:.15g}")
+
+    if case.solve.spectrum == "full":
+        with _timed(timings, "spectrum", comm):
+            results.eigenvalues = full_spectrum(operator)
+        say(f"  full spectrum: {len(results.eigenvalues)} eigenvalues by LAPACK in {timings['spectrum']:.3f} s")
+    elif case.solve.spectrum == "density":
+        d = case.solve.density
+        upper = 1.01 * results.lambda_max if case.solve.extremes else gershgorin_upper(operator)
+        with _timed(timings, "density", comm):
+            results.density = kpm_density(operator, 0.0, upper, d.moments, d.vectors, d.points, d.seed, deflation)
+        say(f"  spectral density: {d.moments} Chebyshev moments, {d.vectors} probes in {timings['density']:.3f} s")
+
+    if case.theory == "auto" and particles.is_perfect_periodic_lattice and case.solve.constant_mode == "deflate":
+        _add_theory(results, kernel, particles, say)
+
+    if case.output.eigenvectors:
+        results.eigenvectors = {k: _vector_on_root(v, comm) for k, v in vectors.items()}
+        if case.solve.constant_mode == "pin" and comm.rank == 0:
+            results.eigenvectors = {k: np.r_[0.0, v] for k, v in results.eigenvectors.items()}
+    for v in list(vectors.values()) + list(null_space) + list(deflation):
+        v.destroy()
+    if operator is not mat:
+        operator.destroy()
+    mat.destroy()
+    return results
+
+
+def _add_theory(results: Results, kernel, lattice, say) -> None:
+    """Exact (Eq. (20)) and approximate values beside the numerical ones."""
+    from . import theory
+
+    summary = theory.lattice_summary(kernel, lattice)
+    results.theory = summary
+    if results.eigenvalues is not None:
+        results.eigenvalues_exact = theory.exact_spectrum(kernel, lattice)
+    if not np.isnan(results.condition_number):
+        for key in ("lambda_min", "lambda_max", "condition_number"):
+            exact = summary[f"{key}_exact"]
+            say(f"  {key}: exact (20) {exact:.15g}, relative error {getattr(results, key) / exact - 1:+.2e}")
+        for key in ("condition_number_eq30_31", "condition_number_eq36", "condition_number_eq48"):
+            if key in summary:
+                say(f"  {key} = {summary[key]:.6g}")
+
+
+__all__ = ["run_case", "NotConvergedError", "Reporter"]

@@ -1,0 +1,150 @@
+"""The results of a run, and their HDF5 file (layout: ``shared/spec/interfaces.md``).
+
+The file is written by one process to ``FILE.tmp-PID`` and renamed over ``FILE``, so a run that
+fails leaves an earlier results file as it was.
+"""
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import h5py
+import numpy as np
+
+from . import __version__
+
+
+@dataclass
+class Results:
+    """Everything a run computed; arrays are global (gathered), the same on every rank except
+    ``positions`` and ``eigenvectors``, which only the root rank holds."""
+
+    case_name: str
+    case_text: str
+    n_particles: int
+    dim: int
+    mpi_size: int
+    kernel: str
+    h_over_dr: float
+    spacing: float
+    sigma: float
+    F_inf: float
+    periodic: bool
+    n_components: int
+    nnz: int
+    operator: str  # "deflated" (-L, constant removed) or "pinned" (particle 0 removed)
+    positions: np.ndarray | None = None
+    volumes: np.ndarray | None = None
+    source_index: np.ndarray | None = None  # file sets: the file's index of each particle
+    lambda_min: float = float("nan")
+    lambda_max: float = float("nan")
+    condition_number: float = float("nan")
+    solves: dict = field(default_factory=dict)  # name -> EigenSolve.as_dict()
+    eigenvalues: np.ndarray | None = None  # full spectrum, ascending
+    density: dict | None = None  # {"x": ..., "density": ..., "moments": ..., ...}
+    theory: dict | None = None  # lattice_summary() values
+    eigenvalues_exact: np.ndarray | None = None
+    eigenvectors: dict = field(default_factory=dict)  # name -> (N,) array
+    timings: dict = field(default_factory=dict)  # stage -> seconds (max over ranks)
+    versions: dict = field(default_factory=dict)
+
+
+def _attr(value):
+    return np.nan if value is None else value
+
+
+@contextmanager
+def replacing(path: str):
+    """Yield a temporary file name beside ``path``, renamed over ``path`` if the block succeeds
+    (removed if it fails: an earlier ``path`` stays as it was)."""
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    tmp = os.path.join(folder, f".{os.path.basename(path)}.tmp-{os.getpid()}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def write_results(results: Results, path: str) -> None:
+    """Write ``results`` to ``path`` atomically (temporary file, then rename)."""
+    with replacing(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            _fill(f, results)
+
+
+def _fill(f: h5py.File, r: Results) -> None:
+    a = f.attrs
+    a["lambda_min"] = r.lambda_min
+    a["lambda_max"] = r.lambda_max
+    a["condition_number"] = r.condition_number
+    a["n_particles"] = r.n_particles
+    a["dim"] = r.dim
+    a["mpi_size"] = r.mpi_size
+    a["case"] = r.case_text
+    a["case_name"] = r.case_name
+    a["kernel"] = r.kernel
+    a["h_over_dr"] = r.h_over_dr
+    a["spacing"] = r.spacing
+    a["sigma"] = r.sigma
+    a["F_inf"] = r.F_inf
+    a["periodic"] = r.periodic
+    a["n_components"] = r.n_components
+    a["nnz"] = r.nnz
+    a["operator"] = r.operator
+    a["sph_slepc_version"] = __version__
+    for key, value in r.versions.items():
+        a[f"{key}_version"] = value
+
+    p = f.create_group("particles")
+    if r.positions is not None:
+        p.create_dataset("positions", data=r.positions)
+        p.create_dataset("volumes", data=r.volumes)
+        if r.source_index is not None:
+            p.create_dataset("source_index", data=r.source_index)
+
+    s = f.create_group("solver")
+    for name, solve in r.solves.items():
+        g = s.create_group(name)
+        for key, value in solve.items():
+            g.attrs[key] = value
+    t = s.create_group("timings")
+    for key, value in r.timings.items():
+        t.attrs[key] = value
+
+    if r.eigenvalues is not None:
+        f.create_group("spectrum").create_dataset("eigenvalues", data=r.eigenvalues)
+    if r.density is not None:
+        g = f.require_group("spectrum").create_group("density")
+        for key, value in r.density.items():
+            if isinstance(value, np.ndarray):
+                g.create_dataset(key, data=value)
+            else:
+                g.attrs[key] = value
+    if r.theory is not None:
+        g = f.create_group("theory")
+        for key, value in r.theory.items():
+            if np.isscalar(value) or value is None:
+                g.attrs[key] = _attr(value)
+        if r.eigenvalues_exact is not None:
+            g.create_dataset("eigenvalues_exact", data=r.eigenvalues_exact)
+    if r.eigenvectors:
+        g = f.create_group("eigenvectors")
+        for name, vec in r.eigenvectors.items():
+            g.create_dataset(name, data=vec)
+
+
+def read_results(path: str) -> dict:
+    """The results file as a nested dict of attributes and arrays (for tests and plots)."""
+
+    def walk(node):
+        out = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in node.attrs.items()}
+        for key, item in node.items():
+            out[key] = walk(item) if isinstance(item, h5py.Group) else item[()]
+        return out
+
+    with h5py.File(path, "r") as f:
+        return walk(f)

@@ -1,0 +1,51 @@
+"""Every shipped case runs, at a tiny size, and agrees with a dense eigensolve of the same
+particle set assembled independently (and with the exact theory where it applies)."""
+import glob
+import os
+
+import numpy as np
+import pytest
+import yaml
+from conftest import brute_force_case
+
+from sph_slepc.config import load_case
+
+CASES = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "cases", "*.yaml")))
+TINY_N = {1: 24, 2: 9, 3: 5}
+
+
+def test_cases_are_shipped():
+    assert len(CASES) >= 8
+
+
+@pytest.mark.parametrize("path", CASES, ids=os.path.basename)
+def test_shipped_case_at_tiny_size(path, tmp_path, comm):
+    from sph_slepc.pipeline import run_case
+    from sph_slepc.results import read_results, write_results
+
+    data = yaml.safe_load(open(path))
+    case0 = load_case(path)  # the shipped file itself is valid
+    p = data["particles"]
+    if p["kind"] == "lattice":
+        p["n"] = min(p["n"], TINY_N[p["dim"]])
+    else:
+        p["path"] = os.path.join(os.path.dirname(os.path.abspath(path)), p["path"])
+    data["output"] = {**data.get("output", {}), "file": str(tmp_path / "r.h5"), "plots": False}
+    data["solve"] = {**data.get("solve", {}), "spectrum": "full"}
+    tiny = tmp_path / "tiny.yaml"
+    tiny.write_text(yaml.safe_dump(data))
+    case = load_case(str(tiny))
+    assert case.kernel == case0.kernel and case.solve.tol == case0.solve.tol
+    res = run_case(case, comm, quiet=True)
+    dense = np.linalg.eigvalsh(brute_force_case(case))
+    assert res.lambda_min == pytest.approx(dense[1], rel=1e-8)
+    assert res.lambda_max == pytest.approx(dense[-1], rel=1e-8)
+    np.testing.assert_allclose(res.eigenvalues, dense, atol=1e-9 * dense[-1])
+    if case.particles.is_perfect_periodic_lattice:
+        assert res.theory["condition_number_exact"] == pytest.approx(res.condition_number, rel=1e-8)
+    if comm.rank == 0:
+        write_results(res, case.output.file)
+        back = read_results(case.output.file)
+        assert back["condition_number"] == res.condition_number
+        assert back["case"] == tiny.read_text()
+    comm.Barrier()

@@ -1,0 +1,138 @@
+"""The command line as a user meets it: real processes, real files (serial pytest run only:
+the CLI is launched as a subprocess, with and without mpiexec)."""
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+from sph_slepc.results import read_results
+
+pytestmark = pytest.mark.skipif(
+    int(os.environ.get("OMPI_COMM_WORLD_SIZE", os.environ.get("PMI_SIZE", "1"))) > 1,
+    reason="subprocess tests run in the serial pass only",
+)
+
+GOOD = {
+    "name": "cli",
+    "particles": {"kind": "lattice", "dim": 2, "n": 10, "periodic": True},
+    "kernel": {"name": "wendland-c2", "h_over_dr": 2.0},
+    "solve": {"spectrum": "full"},
+    "output": {"plots": False},
+}
+
+
+def sph(args, cwd, ranks=None):
+    cmd = [sys.executable, "-m", "sph_slepc", *args]
+    if ranks:
+        cmd = [shutil.which("mpiexec"), "-n", str(ranks), *cmd]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none")
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
+
+
+def case_file(folder, data, name="case.yaml"):
+    path = folder / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_a_case_runs_and_writes_its_results(tmp_path):
+    case = case_file(tmp_path, GOOD)
+    done = sph([str(case), "--output", "out/r.h5"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    for word in ("lambda_min", "lambda_max", "condition_number"):
+        assert word in done.stdout
+    r = read_results(str(tmp_path / "out/r.h5"))
+    assert r["n_particles"] == 100 and r["dim"] == 2 and r["mpi_size"] == 1
+    assert r["case"] == case.read_text()
+    assert r["particles"]["positions"].shape == (100, 2)
+    assert r["particles"]["volumes"].shape == (100,)
+    assert len(r["spectrum"]["eigenvalues"]) == 100
+    assert r["condition_number"] == pytest.approx(r["lambda_max"] / r["lambda_min"])
+    assert r["theory"]["condition_number_exact"] == pytest.approx(r["condition_number"], rel=1e-8)
+    for name in ("lambda_min", "lambda_max"):
+        s = r["solver"][name]
+        assert s["converged_reason"] == "CONVERGED_TOL"
+        assert s["residual_norm"] <= s["tol"] * abs(s["value"])
+    assert {"petsc_version", "slepc_version", "sph_slepc_version"} <= set(r)
+    assert not [f for f in os.listdir(tmp_path / "out") if ".tmp-" in f]
+
+
+def test_two_ranks_under_mpiexec_give_the_serial_answer(tmp_path):
+    case = case_file(tmp_path, {**GOOD, "particles": {**GOOD["particles"], "jitter": 0.2}})
+    one = sph([str(case), "--output", "one.h5"], tmp_path)
+    two = sph([str(case), "--output", "two.h5"], tmp_path, ranks=2)
+    assert one.returncode == 0 and two.returncode == 0, two.stderr
+    assert two.stdout.count("condition_number =") == 1  # rank 0 speaks
+    r1, r2 = read_results(str(tmp_path / "one.h5")), read_results(str(tmp_path / "two.h5"))
+    assert r2["mpi_size"] == 2
+    assert r2["condition_number"] == pytest.approx(r1["condition_number"], rel=1e-10)
+    np.testing.assert_array_equal(r1["particles"]["positions"], r2["particles"]["positions"])
+    np.testing.assert_allclose(r1["spectrum"]["eigenvalues"], r2["spectrum"]["eigenvalues"], atol=1e-12)
+
+
+BAD = [
+    ({**GOOD, "colour": "red"}, "colour", "unknown key"),
+    ({**GOOD, "particles": {**GOOD["particles"], "n": "ten"}}, "particles.n", "integer"),
+    ({**GOOD, "particles": {**GOOD["particles"], "n": 1}}, "particles.n", "≥ 2"),
+    ({**GOOD, "particles": {**GOOD["particles"], "dim": 4}}, "particles.dim", "[1, 3]"),
+    ({**GOOD, "particles": {**GOOD["particles"], "jitter": 0.7}}, "particles.jitter", "[0.0, 0.5)"),
+    ({**GOOD, "particles": {**GOOD["particles"], "packing": "bcc"}}, "particles.packing", "dim 3"),
+    ({**GOOD, "particles": {"kind": "grid"}}, "particles.kind", "lattice, file"),
+    ({**GOOD, "kernel": {"name": "wendland"}}, "kernel.name", "wendland-c2"),
+    ({**GOOD, "kernel": {"h_over_dr": -1}}, "kernel.h_over_dr", "(0, 20]"),
+    ({**GOOD, "solve": {"tol": 0.5}}, "solve.tol", "number"),
+    ({**GOOD, "solve": {"spectrum": "some"}}, "solve.spectrum", "none, full, density"),
+    ({**GOOD, "particles": {"kind": "file", "path": "missing.vtu", "dim": 2, "spacing": 1.0}},
+     "particles.path", "no such file"),
+    ({**GOOD, "particles": {"kind": "lattice", "n": 10}}, "particles.dim", "missing"),
+    ({**GOOD, "particles": {**GOOD["particles"], "n": 200}}, "solve.spectrum", "N ≤"),
+]
+
+
+@pytest.mark.parametrize("data,key,allowed", BAD)
+def test_bad_input_is_one_line_naming_file_and_key(tmp_path, data, key, allowed):
+    case = case_file(tmp_path, data)
+    done = sph([str(case)], tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+    assert str(case) in lines[0] and key in lines[0] and allowed in lines[0], lines[0]
+    assert not (tmp_path / "results").exists() or not os.listdir(tmp_path / "results")
+
+
+def test_unreadable_inputs_and_unwritable_output(tmp_path):
+    bad_yaml = tmp_path / "bad.yaml"
+    bad_yaml.write_text("particles: [unclosed\n")
+    blocker = tmp_path / "file-not-folder"
+    blocker.write_text("")
+    not_points = tmp_path / "points.vtu"
+    not_points.write_text("this is not a mesh")
+    cases = [
+        ([str(bad_yaml)], "not valid YAML"),
+        ([str(tmp_path / "nothing.yaml")], "cannot read"),
+        ([str(case_file(tmp_path, GOOD, "c1.yaml")), "--output", str(blocker / "r.h5")], "output.file"),
+        ([str(case_file(tmp_path, {**GOOD, "particles": {"kind": "file", "path": "points.vtu", "dim": 2,
+                                                         "spacing": 1.0}}, "c2.yaml"))], "particles.path"),
+        ([str(case_file(tmp_path, GOOD, "c3.yaml")), "not-an-option"], "PETSc option"),
+    ]
+    for args, words in cases:
+        done = sph(args, tmp_path)
+        assert done.returncode == 2, (args, done.stderr)
+        assert len(done.stderr.strip().splitlines()) == 1 and words in done.stderr, done.stderr
+
+
+def test_non_convergence_fails_and_keeps_the_earlier_results(tmp_path):
+    data = {**GOOD, "particles": {**GOOD["particles"], "n": 30}, "solve": {"tol": 1e-13}}
+    case = case_file(tmp_path, data)
+    assert sph([str(case), "--output", "r.h5"], tmp_path).returncode == 0
+    before = (tmp_path / "r.h5").read_bytes()
+    done = sph([str(case), "--output", "r.h5", "-eps_max_it", "1"], tmp_path)
+    assert done.returncode == 1
+    assert "DIVERGED_ITS" in done.stderr and "Traceback" not in done.stderr
+    assert (tmp_path / "r.h5").read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["case.yaml", "r.h5"]

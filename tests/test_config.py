@@ -1,0 +1,54 @@
+"""Case files become typed objects once, with documented defaults."""
+import os
+
+import pytest
+
+from sph_slepc.config import SCHEMA, CaseError, load_case
+from sph_slepc.particles import FileParticles, Lattice
+
+README = os.path.join(os.path.dirname(__file__), "..", "README.md")
+
+
+def test_defaults_fill_a_minimal_case(write_case):
+    case = load_case(write_case({"particles": {"kind": "lattice", "dim": 3, "n": 4}}, "mini.yaml"))
+    assert case.name == "mini"
+    assert case.particles == Lattice(dim=3, n=4, spacing=1.0, periodic=True)
+    assert (case.kernel.name, case.kernel.h_over_dr) == ("wendland-c2", 2.0)
+    assert case.solve.extremes and case.solve.spectrum == "none" and case.solve.tol == 1e-10
+    assert case.theory == "auto"
+    assert case.output.file == os.path.join("results", "mini.h5")
+    assert case.h == 2.0
+
+
+def test_yaml_off_means_theory_off(write_case):
+    path = write_case({"particles": {"kind": "lattice", "dim": 1, "n": 4}})
+    with open(path, "a") as fh:
+        fh.write("theory: off\n")  # YAML 1.1 reads a bare off as false
+    assert load_case(path).theory == "off"
+
+
+def test_file_paths_are_relative_to_the_case_file(tmp_path, write_case):
+    (tmp_path / "pts.vtu").write_text("")
+    case = load_case(write_case({"particles": {"kind": "file", "path": "pts.vtu", "dim": 2,
+                                               "spacing": 0.5, "box": [3, 4]}}))
+    assert isinstance(case.particles, FileParticles)
+    assert case.particles.path == str(tmp_path / "pts.vtu")
+    assert case.particles.periodic and case.particles.volume == 0.25
+    assert case.h == 1.0
+
+
+def test_nothing_to_do_is_an_error(write_case):
+    with pytest.raises(CaseError, match="solve: nothing to compute"):
+        load_case(write_case({"particles": {"kind": "lattice", "dim": 1, "n": 4},
+                              "solve": {"extremes": False}}))
+
+
+def test_readme_documents_every_key():
+    text = open(README).read()
+    for section, keys in SCHEMA.items():
+        # "particles/lattice" documents particles.*, "solve/density" solve.density.*
+        prefix = {"particles/lattice": "particles", "particles/file": "particles"}.get(section, section)
+        for key, (check, _, _) in keys.items():
+            if check is not dict:
+                name = ".".join(filter(None, [prefix.replace("/", "."), key]))
+                assert f"`{name}`" in text, name

@@ -1,0 +1,122 @@
+"""Particle sets, neighbour candidates and the local assembly (NumPy only, no PETSc)."""
+import numpy as np
+import pytest
+from conftest import dense_minus_laplacian
+
+from sph_slepc.kernels import make_kernel
+from sph_slepc.laplacian import assemble_rows
+from sph_slepc.particles import Lattice, ownership_range
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_cubic_lattice_positions_follow_the_paper(dim):
+    lat = Lattice(dim, 5, spacing=0.3)
+    x = lat.positions(np.arange(lat.n_particles))
+    assert x.shape == (5**dim, dim)
+    k = np.stack(np.unravel_index(np.arange(5**dim), (5,) * dim), axis=1)
+    np.testing.assert_allclose(x, (k + 0.5) * 0.3)  # r_a = (k_a + 1/2) δr
+    np.testing.assert_allclose(lat.box, 1.5)
+
+
+@pytest.mark.parametrize("packing,dim,basis", [("hexagonal", 2, 2), ("bcc", 3, 2), ("fcc", 3, 4)])
+def test_packings_have_the_density_of_the_cubic_lattice(packing, dim, basis):
+    lat = Lattice(dim, 3, spacing=1.0, packing=packing)
+    assert lat.n_particles == basis * 3**dim
+    assert np.prod(lat.extent) == pytest.approx(lat.n_particles * lat.volume)
+    x = lat.positions(np.arange(lat.n_particles))
+    assert np.all((x >= 0) & (x < lat.extent))
+    # every particle sees the same nearest-neighbour distance (a Bravais lattice)
+    d = x[:, None, :] - x[None, :, :]
+    d -= np.round(d / lat.extent) * lat.extent
+    r = np.sqrt((d * d).sum(-1)) + np.eye(len(x)) * 1e9
+    nearest = {"hexagonal": np.sqrt(2 / np.sqrt(3)), "bcc": 2 ** (1 / 3) * np.sqrt(3) / 2,
+               "fcc": 4 ** (1 / 3) / np.sqrt(2)}[packing]
+    np.testing.assert_allclose(r.min(1), nearest, rtol=1e-12)
+
+
+def test_jitter_is_reproducible_whatever_the_subset_asked():
+    lat = Lattice(2, 70, jitter=0.2, seed=7)  # 4900 particles: two random blocks
+    everything = lat.positions(np.arange(lat.n_particles))
+    some = np.array([4899, 3, 4096, 4095, 17])
+    np.testing.assert_array_equal(lat.positions(some), everything[some])
+    perfect = Lattice(2, 70).positions(np.arange(lat.n_particles))
+    d = everything - perfect
+    d -= np.round(d / lat.box) * lat.box
+    moved = np.linalg.norm(d, axis=1)
+    assert moved.max() <= 0.2 + 1e-12 and moved.mean() > 0.1  # uniform in the ball: mean 2/3·0.2
+    assert not np.array_equal(everything, Lattice(2, 70, jitter=0.2, seed=8).positions(np.arange(4900)))
+
+
+@pytest.mark.parametrize("periodic,jitter", [(True, 0.0), (False, 0.0), (True, 0.3), (False, 0.3)])
+def test_neighbour_candidates_contain_every_neighbour(periodic, jitter):
+    lat = Lattice(2, 12, periodic=periodic, jitter=jitter, seed=1)
+    x = lat.positions(np.arange(lat.n_particles))
+    R = 2.6
+    for start, end in [(0, 30), (50, 97), (120, 144)]:
+        cand = set(lat.neighbour_candidates(start, end, R))
+        d = x[start:end, None, :] - x[None, :, :]
+        if periodic:
+            d -= np.round(d / lat.box) * lat.box
+        near = np.nonzero((np.sqrt((d * d).sum(-1)) < R).any(0))[0]
+        assert set(near) <= cand
+        assert set(range(start, end)) <= cand
+
+
+CASES = [
+    # (dim, n, periodic, jitter, packing, kernel, h/δr)
+    (1, 12, True, 0.0, "cubic", "wendland-c2", 2.0),
+    (2, 8, True, 0.0, "cubic", "wendland-c2", 2.0),
+    (2, 4, True, 0.0, "cubic", "wendland-c4", 2.0),  # support 4δr = box: every image counts
+    (3, 5, True, 0.0, "cubic", "cubic-spline", 1.5),
+    (2, 9, False, 0.0, "cubic", "quintic-spline", 1.2),
+    (2, 9, True, 0.25, "cubic", "gaussian", 1.0),
+    (2, 9, False, 0.25, "cubic", "wendland-c6", 1.8),
+    (2, 4, True, 0.0, "hexagonal", "wendland-c2", 2.0),
+    (3, 2, True, 0.0, "fcc", "wendland-c2", 1.3),
+]
+
+
+@pytest.mark.parametrize("dim,n,periodic,jitter,packing,kname,h", CASES)
+def test_rows_assembled_in_blocks_equal_the_brute_force_matrix(dim, n, periodic, jitter, packing, kname, h):
+    lat = Lattice(dim, n, periodic=periodic, jitter=jitter, packing=packing, seed=3)
+    kernel = make_kernel(kname, dim, h)
+    N = lat.n_particles
+    reference = dense_minus_laplacian(kernel, lat.positions(np.arange(N)), lat.volume, lat.box)
+    for size in (1, 3):  # the rows of three "ranks" stacked are the matrix
+        blocks = []
+        for rank in range(size):
+            s, e = ownership_range(N, rank, size)
+            cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+            rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)),
+                                 lat.positions(cand), cand, N, lat.box)
+            assert np.all(np.diff(rows.indices[rows.indptr[0]:rows.indptr[1]]) > 0)  # sorted
+            blocks.append(rows.to_scipy().toarray())
+        A = np.vstack(blocks)
+        np.testing.assert_allclose(A, reference, rtol=0, atol=1e-13 * np.abs(reference).max())
+    np.testing.assert_allclose(A, A.T, atol=1e-15 * np.abs(A).max())
+    assert np.abs(A.sum(1)).max() < 1e-13 * np.abs(A).max()  # diagonal = minus off-diagonal sum
+    assert np.all(A - np.diag(np.diag(A)) <= 0)
+
+
+@pytest.mark.parametrize("box", [None, (7.0, 5.0)])
+def test_file_particles_are_sorted_in_space_and_find_their_neighbours(tmp_path, box):
+    meshio = pytest.importorskip("meshio")
+    from sph_slepc.particles import FileParticles
+
+    rng = np.random.default_rng(3)
+    pts = rng.random((300, 2)) * [7.0, 5.0]
+    path = str(tmp_path / "p.vtu")
+    meshio.write_points_cells(path, np.c_[pts, np.zeros(300)], [("vertex", np.arange(300)[:, None])])
+    p = FileParticles(path, 2, 0.3, box)
+    x = p.positions(np.arange(300))
+    np.testing.assert_allclose(x, pts[p.source_index], rtol=1e-12)
+    assert sorted(p.source_index) == list(range(300))
+    R = 0.9
+    for start, end in [(0, 75), (75, 150), (150, 300)]:
+        cand = set(p.neighbour_candidates(start, end, R))
+        d = x[start:end, None, :] - x[None, :, :]
+        if box is not None:
+            d -= np.round(d / np.array(box)) * np.array(box)
+        near = np.nonzero((np.sqrt((d * d).sum(-1)) < R).any(0))[0]
+        assert set(near) <= cand and set(range(start, end)) <= cand
+        assert len(cand) < 300  # a Morton block is compact: not every particle is a candidate

@@ -1,0 +1,159 @@
+"""Figures (``plots.write_plots``) and ParaView modes (``paraview.write_modes``) of real results
+files, made by running small cases through the real pipeline on ``COMM_SELF`` (so that every
+rank of ``mpiexec -n 2 python -m pytest`` runs the same tests on its own files)."""
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import os
+
+import numpy as np
+import pytest
+import yaml
+from mpi4py import MPI
+
+from sph_slepc.config import load_case
+from sph_slepc.pipeline import run_case
+from sph_slepc.results import read_results, write_results
+
+RANK = MPI.COMM_WORLD.rank
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def run(folder, name: str, n: int = 10, *, particles=None, solve=None, theory="off",
+        eigenvectors=False):
+    """Run a 2-D periodic lattice case; return its Results and the results file's path."""
+    case = {
+        "name": name,
+        "particles": {"kind": "lattice", "dim": 2, "n": n, **(particles or {})},
+        "solve": solve or {},
+        "theory": theory,
+        "output": {"file": str(folder / f"{name}-rank{RANK}.h5"), "eigenvectors": eigenvectors,
+                   "plots": False},
+    }
+    case_path = folder / f"{name}-rank{RANK}.yaml"
+    case_path.write_text(yaml.safe_dump(case))
+    res = run_case(load_case(str(case_path)), MPI.COMM_SELF, quiet=True)
+    return res, save(folder, name, res)
+
+
+def save(folder, name: str, res) -> str:
+    """Write ``res`` to the (rank-specific) results file of ``name``; return its path."""
+    path = str(folder / f"{name}-rank{RANK}.h5")
+    write_results(res, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    return tmp_path_factory.mktemp(f"plots-rank{RANK}")
+
+
+@pytest.fixture(scope="module")
+def full(folder):
+    return run(folder, "full", solve={"spectrum": "full"}, eigenvectors=True)
+
+
+@pytest.fixture(scope="module")
+def density(folder):
+    return run(folder, "density", solve={"spectrum": "density"})
+
+
+def write_plots(path: str) -> dict[str, str]:
+    """``plots.write_plots``, checked: every file is beside ``path``, named ``STEM-KIND.png``,
+    a PNG of a real figure; returns {kind: path}."""
+    from matplotlib.image import imread
+
+    from sph_slepc.plots import write_plots as write
+
+    stem = os.path.splitext(path)[0]
+    written = write(path)
+    kinds = {}
+    for png in written:
+        assert png.startswith(stem + "-") and png.endswith(".png")
+        with open(png, "rb") as fh:
+            assert fh.read(8) == PNG_MAGIC
+        assert os.path.getsize(png) > 10_000
+        image = imread(png)
+        assert image.ndim == 3 and image.shape[2] in (3, 4) and min(image.shape[:2]) >= 300
+        assert image[..., :3].std() > 0.01  # not a blank page
+        kinds[png[len(stem) + 1:-4]] = png
+    assert len(kinds) == len(written)
+    assert not [f for f in os.listdir(os.path.dirname(path)) if ".tmp-" in f]  # no temporary left
+    return kinds
+
+
+def test_full_spectrum_plots(full):
+    assert set(write_plots(full[1])) == {"spectrum", "distribution", "summary"}
+
+
+def test_density_plots(density):
+    assert set(write_plots(density[1])) == {"density", "summary"}
+
+
+def test_extremes_only_plots(folder):
+    _, path = run(folder, "extremes", n=8)
+    assert "spectrum" not in read_results(path)
+    assert set(write_plots(path)) == {"summary"}
+
+
+def test_density_over_the_full_spectrum(folder, full, density):
+    res = dataclasses.replace(full[0], density=density[0].density)
+    assert set(write_plots(save(folder, "both", res))) == {"spectrum", "distribution", "density", "summary"}
+
+
+def test_disordered_spectrum_without_extremes(folder):
+    """Simple eigenvalues (histogram, not multiplicity bars) and λ_min, λ_max NaN in the file."""
+    _, path = run(folder, "jitter", n=8, particles={"jitter": 0.2}, solve={"extremes": False, "spectrum": "full"})
+    r = read_results(path)
+    assert np.isnan(r["lambda_min"]) and np.isnan(r["lambda_max"])
+    assert set(write_plots(path)) == {"spectrum", "distribution", "summary"}
+
+
+def _has_theory() -> bool:
+    try:
+        theory = importlib.import_module("sph_slepc.theory")
+    except ImportError:
+        return False
+    return hasattr(theory, "lattice_summary") and hasattr(theory, "exact_spectrum")
+
+
+@pytest.mark.skipif(not _has_theory(), reason="sph_slepc.theory (lattice_summary, exact_spectrum) not there yet")
+def test_plots_with_theory(folder):
+    _, path = run(folder, "theory", solve={"spectrum": "full"}, theory="auto")
+    r = read_results(path)
+    assert "lambda_min_exact" in r["theory"] and len(r["theory"]["eigenvalues_exact"]) == r["n_particles"]
+    assert set(write_plots(path)) == {"spectrum", "distribution", "summary"}
+
+
+def test_write_modes(full):
+    import meshio
+
+    from sph_slepc.paraview import write_modes
+
+    path = full[1]
+    vtu = write_modes(path)
+    assert vtu == os.path.splitext(path)[0] + "-modes.vtu"
+    r = read_results(path)
+    positions, modes = r["particles"]["positions"], r["eigenvectors"]
+    n = r["n_particles"]
+    mesh = meshio.read(vtu)
+    np.testing.assert_array_equal(mesh.points[:, :2], positions)
+    np.testing.assert_array_equal(mesh.points[:, 2], 0.0)
+    assert [c.type for c in mesh.cells] == ["vertex"]
+    np.testing.assert_array_equal(mesh.cells[0].data.ravel(), np.arange(n))
+    assert set(mesh.point_data) == {"lambda_min", "lambda_max", "volume"}
+    for name, vector in modes.items():
+        np.testing.assert_array_equal(mesh.point_data[name], vector)
+    np.testing.assert_array_equal(mesh.point_data["volume"], r["particles"]["volumes"])
+    mode = mesh.point_data["lambda_min"]
+    assert abs(mode.sum()) / np.sqrt(n) < 1e-10  # orthogonal to the constant
+    assert np.linalg.norm(mode) == pytest.approx(1.0, rel=1e-10)
+
+
+def test_write_modes_without_eigenvectors(density):
+    from sph_slepc.paraview import write_modes
+
+    with pytest.raises(ValueError, match="no eigenvectors"):
+        write_modes(density[1])
+    assert not os.path.exists(os.path.splitext(density[1])[0] + "-modes.vtu")

@@ -1,0 +1,146 @@
+"""The distributed pipeline against the exact spectrum (20) and against dense eigensolves of
+independently assembled matrices; the same on 1 and 2 ranks."""
+import numpy as np
+import pytest
+from conftest import brute_force_case
+
+from sph_slepc.config import load_case
+
+petsc = pytest.importorskip("petsc4py")
+from mpi4py import MPI  # noqa: E402
+
+from sph_slepc import theory  # noqa: E402
+from sph_slepc.kernels import make_kernel  # noqa: E402
+from sph_slepc.pipeline import run_case  # noqa: E402
+from sph_slepc.petsc.eigen import NotConvergedError  # noqa: E402
+
+
+def lattice_case(dim, n, h=2.0, kernel="wendland-c2", **particles):
+    return {
+        "particles": {"kind": "lattice", "dim": dim, "n": n, **particles},
+        "kernel": {"name": kernel, "h_over_dr": h},
+        "solve": {"spectrum": "full"},
+        "output": {"plots": False},
+    }
+
+
+def run(write_case, data, comm, **kw):
+    case = load_case(write_case(data))
+    return case, run_case(case, comm, quiet=True, **kw)
+
+
+PERIODIC = [(1, 40, 2.0, "wendland-c2"), (2, 16, 2.0, "wendland-c2"), (2, 11, 1.5, "quintic-spline"),
+            (3, 8, 1.5, "wendland-c4"), (2, 4, 2.0, "wendland-c2"), (3, 6, 1.0, "gaussian")]
+
+
+@pytest.mark.parametrize("dim,n,h,kernel", PERIODIC)
+def test_periodic_lattice_matches_the_exact_spectrum(write_case, comm, dim, n, h, kernel):
+    case, res = run(write_case, lattice_case(dim, n, h, kernel), comm)
+    exact = theory.exact_spectrum(make_kernel(kernel, dim, h), case.particles)
+    nonzero = exact[np.abs(exact) > 1e-9 * exact[-1]]
+    assert res.n_components == 1
+    assert res.lambda_min == pytest.approx(nonzero[0], rel=1e-8)
+    assert res.lambda_max == pytest.approx(exact[-1], rel=1e-8)
+    assert res.condition_number == pytest.approx(exact[-1] / nonzero[0], rel=1e-8)
+    assert len(res.eigenvalues) == n**dim
+    np.testing.assert_allclose(res.eigenvalues, exact, rtol=0, atol=1e-9 * exact[-1])
+    # the pipeline adds the same theory beside its numbers
+    assert res.theory["lambda_min_exact"] == pytest.approx(nonzero[0], rel=1e-12)
+    np.testing.assert_allclose(res.eigenvalues_exact, exact)
+    for name in ("lambda_min", "lambda_max"):
+        s = res.solves[name]
+        assert s["converged_reason"] == "CONVERGED_TOL" and s["iterations"] >= 1
+        assert s["relative_residual"] <= s["tol"] and s["tol"] == 1e-10
+
+
+@pytest.mark.parametrize("particles", [
+    {"periodic": False},
+    {"periodic": True, "jitter": 0.3, "seed": 4},
+    {"periodic": False, "jitter": 0.2, "seed": 5},
+    {"periodic": True, "packing": "hexagonal"},
+])
+def test_free_surface_and_disordered_sets_match_a_dense_eigensolve(write_case, comm, particles):
+    case, res = run(write_case, lattice_case(2, 12, **particles), comm)
+    dense = np.linalg.eigvalsh(brute_force_case(case))
+    assert res.n_components == 1
+    assert res.lambda_min == pytest.approx(dense[1], rel=1e-8)
+    assert res.lambda_max == pytest.approx(dense[-1], rel=1e-8)
+    np.testing.assert_allclose(res.eigenvalues, dense, rtol=0, atol=1e-9 * dense[-1])
+
+
+def test_one_and_two_ranks_agree(write_case, comm):
+    """Under mpiexec -n 2 this compares a COMM_SELF run with the COMM_WORLD run."""
+    data = lattice_case(2, 20, jitter=0.2, seed=9)
+    data["solve"] = {"spectrum": "none", "tol": 1e-11}
+    _, serial = run(write_case, data, MPI.COMM_SELF)
+    _, parallel = run(write_case, data, comm)
+    assert parallel.mpi_size == comm.size
+    assert parallel.condition_number == pytest.approx(serial.condition_number, rel=1e-10)
+    assert parallel.nnz == serial.nnz
+    if comm.rank == 0:
+        np.testing.assert_array_equal(parallel.positions, serial.positions)
+
+
+def test_pinned_pressure_is_the_reduced_matrix(write_case, comm):
+    data = lattice_case(2, 10)
+    data["solve"]["constant_mode"] = "pin"
+    case, res = run(write_case, data, comm)
+    reduced = np.linalg.eigvalsh(brute_force_case(case)[1:, 1:])
+    assert res.operator == "pinned" and len(res.eigenvalues) == 99
+    assert res.lambda_min == pytest.approx(reduced[0], rel=1e-8)
+    assert res.lambda_max == pytest.approx(reduced[-1], rel=1e-8)
+    exact = theory.exact_spectrum(make_kernel("wendland-c2", 2, 2.0), case.particles)
+    assert reduced[0] < exact[1]  # pinning one particle lowers λ_min (interlacing)
+    assert res.theory is None  # the lattice theory is for the deflated operator
+
+
+def test_extra_components_are_deflated_not_returned_as_zero(write_case, comm, tmp_path):
+    meshio = pytest.importorskip("meshio")
+    rng = np.random.default_rng(0)
+    blob = np.stack(np.meshgrid(np.arange(5.0), np.arange(5.0)), -1).reshape(-1, 2)
+    pts = np.concatenate([blob, blob + [20.0, 0.0], blob + [0.0, 30.0]]) + 0.05 * rng.random((75, 2))
+    path = tmp_path / "three-blobs.vtu"
+    meshio.write_points_cells(str(path), np.c_[pts, np.zeros(75)], [("vertex", np.arange(75)[:, None])])
+    data = {"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
+            "kernel": {"h_over_dr": 1.5}, "solve": {"spectrum": "full"}, "output": {"plots": False}}
+    case, res = run(write_case, data, comm)
+    dense = np.linalg.eigvalsh(brute_force_case(case))
+    assert res.n_components == 3
+    assert np.all(np.abs(dense[:3]) < 1e-12) and dense[3] > 1e-3
+    assert res.lambda_min == pytest.approx(dense[3], rel=1e-8)
+    assert res.lambda_max == pytest.approx(dense[-1], rel=1e-8)
+
+
+def test_spectral_density_follows_the_full_spectrum(write_case, comm):
+    data = lattice_case(2, 24, jitter=0.2, seed=2)
+    data["solve"] = {"spectrum": "density", "density": {"moments": 120, "vectors": 30, "points": 300}}
+    case, res = run(write_case, data, comm)
+    x, rho = res.density["x"], res.density["density"]
+    weight = np.trapz(rho, x)
+    assert weight == pytest.approx((576 - 1) / 576, abs=0.02)
+    assert np.all(x >= 0) and x[-1] <= 1.01 * res.lambda_max
+    # the cumulative distribution agrees with the exact counting function
+    dense = np.linalg.eigvalsh(brute_force_case(case))[1:]
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(x))])
+    counting = np.searchsorted(dense, x) / 576
+    assert np.max(np.abs(cdf - counting)) < 0.06
+
+
+def test_command_line_options_override_the_case_per_solve(write_case, comm):
+    data = lattice_case(2, 12)
+    data["solve"] = {"tol": 1e-9}
+    _, res = run(write_case, data, comm, petsc_options={"eps_tol": "1e-7", "lambda_max_eps_tol": "1e-6",
+                                                         "lambda_min_eps_ncv": "20"})
+    assert res.solves["lambda_min"]["tol"] == 1e-7  # plain option: every solve
+    assert res.solves["lambda_max"]["tol"] == 1e-6  # prefixed option wins for its solve
+    assert res.solves["lambda_min"]["ncv"] == 20
+    from petsc4py import PETSc
+
+    assert not PETSc.Options().hasName("lambda_max_eps_tol")  # the database is left clean
+
+
+def test_non_convergence_is_an_error_naming_the_reason(write_case, comm):
+    data = lattice_case(2, 30)
+    data["solve"] = {"tol": 1e-14}
+    with pytest.raises(NotConvergedError, match="DIVERGED_ITS"):
+        run(write_case, data, comm, petsc_options={"eps_max_it": "1"})
