@@ -14,16 +14,18 @@ venv="$here/.venv"
 system_python=/usr/bin/python3
 debian_packages=(python3-petsc4py python3-slepc4py python3-mpi4py python3-venv python3-numpy
                  python3-scipy python3-h5py python3-yaml python3-matplotlib libopenblas0 openmpi-bin)
+# What Debian does not package: from PyPI. (The package itself is installed --no-deps: pip does
+# not recognise Debian's h5py build as "h5py" and would fetch a second one.)
+pypi_packages=("meshio>=5" "pytest>=7" "pytest-timeout>=2")
 
 say() { printf 'run.sh: %s\n' "$*" >&2; }
 die() { say "$*"; exit 2; }
 
 install_system_packages() {
-    local missing
-    missing=$(dpkg-query -W -f='${Status} ${Package}\n' "${debian_packages[@]}" 2>/dev/null \
-              | awk '$3 != "installed" {print $4}'; \
-              for p in "${debian_packages[@]}"; do dpkg-query -W "$p" >/dev/null 2>&1 || echo "$p"; done)
-    missing=$(echo "$missing" | sort -u | xargs)
+    local missing="" p
+    for p in "${debian_packages[@]}"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "ok installed" || missing="$missing $p"
+    done
     [ -z "$missing" ] && return 0
     command -v apt-get >/dev/null || die "PETSc/SLEPc are missing and this is not Debian: see README, 'Other machines'"
     local sudo=""
@@ -54,11 +56,12 @@ make_venv() {
     printf '%s\n' "$PETSC_DIR/lib/python3/dist-packages" "$SLEPC_DIR/lib/python3/dist-packages" \
         > "$site/sph_slepc_petsc_paths.pth"
     local want stamp="$venv/.sph_slepc-installed"
-    want=$(cat "$here/pyproject.toml" | sha256sum | cut -c1-16)
+    want=$(cat "$here/pyproject.toml" "$0" | sha256sum | cut -c1-16)
     if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
         say "installing sph_slepc into $venv"
-        "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
-            -e "$here[test]"
+        "$venv/bin/python" -m pip install -q --disable-pip-version-check "${pypi_packages[@]}"
+        "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation --no-deps \
+            -e "$here"
         echo "$want" > "$stamp"
     fi
 }

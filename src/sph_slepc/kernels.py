@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.polynomial import Polynomial
@@ -95,14 +96,16 @@ def _spline_pieces(name: str) -> list[_Piece]:
     edges = sorted(c for c, _ in terms)
     lo = 0.0
     for hi in edges:
-        active = [(c, a) for c, a in terms if c >= hi]
-        f = sum((a * Polynomial([c, -1.0]) ** k for c, a in active), Polynomial([0.0]))
-        df = f.deriv()
+        active = tuple((c, a) for c, a in terms if c >= hi)
+        # evaluated as Σ a (c - q)^k: relative accuracy is kept up to the support edge
+        f = lambda q, t=active: sum(a * (c - q) ** k for c, a in t)  # noqa: E731
+        df = lambda q, t=active: sum(-k * a * (c - q) ** (k - 1) for c, a in t)  # noqa: E731
         g = None
         if lo == 0.0:
-            # f'(0) = 0: f'(q)/q is the polynomial df without its constant term, shifted.
-            assert abs(df.coef[0]) < 1e-12 * np.abs(df.coef).max()
-            g = Polynomial(df.coef[1:])
+            # f'(0) = 0: near q = 0, f'(q)/q is the polynomial of f' without its constant term.
+            dpoly = sum((a * Polynomial([c, -1.0]) ** k for c, a in active), Polynomial([0.0])).deriv()
+            assert abs(dpoly.coef[0]) < 1e-12 * np.abs(dpoly.coef).max()
+            g = Polynomial(dpoly.coef[1:])
         pieces.append(_Piece(lo, hi, f, df, g))
         lo = hi
     return pieces
@@ -186,16 +189,22 @@ class Kernel:
                 out[sel] = getattr(piece, func)(q[sel])
         return out
 
-    def w(self, r) -> np.ndarray:
-        """w(r)."""
+    def w(self, r, truncated: bool = True) -> np.ndarray:
+        """w(r); ``truncated=False`` gives the Gaussian beyond its cut (the others have none)."""
+        if not truncated and self.name == "gaussian":
+            q = np.asarray(r, dtype=float) / self.h
+            return self.normalisation * np.exp(-q * q)
         return self.normalisation * self._piecewise(r, "w")
 
     def dw(self, r) -> np.ndarray:
         """w'(r) = dw/dr."""
         return self.normalisation / self.h * self._piecewise(r, "dw")
 
-    def dw_over_r(self, r) -> np.ndarray:
-        """w'(r)/r, finite at r = 0 (the kernel part of W_ab, Eq. (2))."""
+    def dw_over_r(self, r, truncated: bool = True) -> np.ndarray:
+        """w'(r)/r, finite at r = 0 (the kernel part of W_ab, Eq. (2)); ``truncated=False`` as
+        for ``w``."""
+        if not truncated and self.name == "gaussian":
+            return -2.0 / self.h**2 * self.w(r, truncated=False)
         return self.normalisation / self.h**2 * self._piecewise(r, "dw_over_r")
 
     # -- moments ------------------------------------------------------------------------------
@@ -220,15 +229,7 @@ class Kernel:
             ws.append(wq * sphere_area(self.dim) * q ** (self.dim - 1))
         return np.concatenate(rs), np.concatenate(ws)
 
-    def _full(self, r, which: str) -> np.ndarray:
-        """Untruncated values (differs from the matrix' values only for the Gaussian)."""
-        if self.name != "gaussian":
-            return getattr(self, which)(r)
-        q = np.asarray(r, dtype=float) / self.h
-        e = self.normalisation * np.exp(-q * q)
-        return {"w": e, "dw_over_r": -2.0 * e / self.h**2}[which]
-
-    @property
+    @cached_property
     def sigma2(self) -> float:
         """σ² = (1/d) ∫ r² w(r) dr, Eq. (26)."""
         if self.name == "gaussian":
@@ -236,12 +237,12 @@ class Kernel:
         r, wt = self.radial_nodes()
         return float(np.sum(wt * r * r * self.w(r)) / self.dim)
 
-    @property
+    @cached_property
     def sigma(self) -> float:
         """σ = sqrt(σ²), Eq. (26)."""
         return math.sqrt(self.sigma2)
 
-    @property
+    @cached_property
     def F_inf(self) -> float:
         """F∞ = -2 σ² ∫ w'(r)/r dr, Eq. (33) (exactly 2 for the untruncated Gaussian)."""
         if self.name == "gaussian":
@@ -252,8 +253,7 @@ class Kernel:
     def integral(self, truncated: bool = True) -> float:
         """∫_{R^d} w (1 for the polynomial kernels; the Gaussian's truncation loses 1e-3)."""
         r, wt = self.radial_nodes(truncated=truncated)
-        vals = self.w(r) if truncated else self._full(r, "w")
-        return float(np.sum(wt * vals))
+        return float(np.sum(wt * self.w(r, truncated=truncated)))
 
 
 def make_kernel(name: str, dim: int, h_over_dr: float, spacing: float = 1.0) -> Kernel:

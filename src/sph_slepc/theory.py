@@ -30,7 +30,7 @@ import itertools
 import math
 from dataclasses import dataclass, field
 from fractions import Fraction
-from functools import cached_property, lru_cache, reduce
+from functools import lru_cache, reduce
 from typing import NamedTuple
 
 import numpy as np
@@ -44,11 +44,12 @@ from .kernels import GAUSSIAN_INTEGRATION_RADIUS, Kernel, gauss_legendre, sphere
 DISTINCT_RTOL = 1e-12
 
 #: Cubic lattices: classes whose FFT values lie within ``CANDIDATE_RTOL`` of each other are
-#: re-evaluated by the cancellation-free sum (accurate to ~1e-15) and then count as one
-#: eigenvalue (an accidental coincidence) only within ``COINCIDENCE_RTOL``.  Genuinely different
-#: eigenvalues come as close as 5e-13 (quintic spline, d = 3, n = 100): see docs/theory.md.
+#: re-evaluated by the cancellation-free sum (in double, then in extended precision,
+#: ``np.longdouble``: ~1e-18 on x86-64) and count as one eigenvalue (an accidental
+#: coincidence) only within ``COINCIDENCE_RTOL``.  Structural coincidences (equal shell sums) agree to ~1e-18;
+#: non-structural near misses come as close as 1e-14 (see docs/theory.md).
 CANDIDATE_RTOL = 1e-10
-COINCIDENCE_RTOL = 1e-13
+COINCIDENCE_RTOL = 1e-15
 
 #: Modes with ``Σ W - Re FFT <= DIRECT_FRACTION · Σ W`` are re-evaluated by the sin² form:
 #: the FFT's absolute error (~eps Σ W) is then at most ~1e-14 relative everywhere.
@@ -167,17 +168,19 @@ def stencil(kernel: Kernel, lattice) -> Stencil:
 # ------------------------------------------------------------------------------------------
 # Exact spectrum, Eq. (20)
 # ------------------------------------------------------------------------------------------
-def _direct(fine: np.ndarray, weights: np.ndarray, kappa: np.ndarray, modulus: int) -> np.ndarray:
+def _direct(fine: np.ndarray, weights: np.ndarray, kappa: np.ndarray, modulus: int,
+            dtype=np.float64) -> np.ndarray:
     """``2 Σ_b W_b sin²(π κ·u_b / modulus)`` (Eq. (20) without cancellation) for integer wave
     indices ``kappa`` (P × d) and integer offsets ``fine`` (M × d): the phase is reduced
-    exactly in integers, then folded into [0, π/2]."""
-    out = np.empty(len(kappa))
+    exactly in integers, then folded into [0, π/2]; the sum in ``dtype``."""
+    out = np.empty(len(kappa), dtype=dtype)
+    step = np.arctan(dtype(1.0)) * 4 / modulus  # π/modulus in dtype's precision
+    w = weights.astype(dtype)
     chunk = max(1, (1 << 21) // max(1, len(weights)))
     for s in range(0, len(kappa), chunk):
         t = np.mod(kappa[s:s + chunk] @ fine.T, modulus)
-        t = np.minimum(t, modulus - t)
-        sn = np.sin((np.pi / modulus) * t)
-        out[s:s + chunk] = 2.0 * ((sn * sn) @ weights)
+        sn = np.sin(step * np.minimum(t, modulus - t))
+        out[s:s + chunk] = 2 * ((sn * sn) @ w)
     return out
 
 
@@ -344,9 +347,9 @@ class DistinctSpectrum:
         return int(np.count_nonzero(self.values > 0.0))
 
 
-def _classes_distinct(values: np.ndarray, reps: np.ndarray, orbit: np.ndarray, rtol: float) -> DistinctSpectrum:
-    order = np.argsort(values, kind="stable")
-    starts = np.flatnonzero(_group_starts(values[order], rtol, 0.0))
+def _classes_distinct(values, order, starts, reps, orbit) -> DistinctSpectrum:
+    """Group the classes ``order`` (ascending λ) at the flags ``starts``."""
+    starts = np.flatnonzero(starts)
     bounds = np.append(starts, len(order))
     first = np.minimum.reduceat(order, starts)  # the lexicographically first class of a group
     mult = np.add.reduceat(orbit[order], starts)
@@ -361,36 +364,43 @@ def _classes_distinct(values: np.ndarray, reps: np.ndarray, orbit: np.ndarray, r
 def exact_distinct(kernel: Kernel, lattice) -> DistinctSpectrum:
     """Distinct eigenvalues of Eq. (20) with their multiplicities.  Cubic: per symmetry class
     (22); classes the FFT values cannot tell apart (:data:`CANDIDATE_RTOL`) are re-evaluated
-    by the 2 Σ sin² sum and grouped at :data:`COINCIDENCE_RTOL` (the accidental
-    coincidences).  Other packings: :func:`distinct_values` of the exact spectrum."""
+    by the 2 Σ sin² sum in extended precision and grouped at :data:`COINCIDENCE_RTOL` (the
+    accidental coincidences).  Other packings: :func:`distinct_values` of the exact spectrum."""
     _require_periodic(lattice)
     if lattice.packing != "cubic":
         return DistinctSpectrum(*distinct_values(exact_spectrum(kernel, lattice)))
+    return _cubic_distinct(kernel, lattice, *symmetry_classes(lattice.dim, lattice.n))
+
+
+def _cubic_distinct(kernel: Kernel, lattice, reps: np.ndarray, orbit: np.ndarray) -> DistinctSpectrum:
     lam, _, st = _wave_grid(kernel, lattice, half=True)
-    reps, orbit = symmetry_classes(lattice.dim, lattice.n)
     values = lam[0][tuple(reps.T)]
     order = np.argsort(values, kind="stable")
     starts = _group_starts(values[order], CANDIDATE_RTOL, 0.0)
-    crowded = ~starts | np.append(~starts[1:], False)  # members of groups of several classes
-    close = order[crowded]
-    values[close] = _direct(st.fine, st.weights, reps[close], lattice.n)
-    return _classes_distinct(values, reps, orbit, COINCIDENCE_RTOL)
+    # Runs of several classes are re-evaluated by the direct sum, in double (error <= M eps for
+    # M terms) then, what is still together, in extended precision; each pass re-sorts and
+    # re-splits the runs.
+    double_rtol = max(1e-12, 8.0 * len(st.weights) * np.finfo(float).eps)
+    for dtype, rtol in ((np.float64, double_rtol), (np.longdouble, COINCIDENCE_RTOL)):
+        crowded = np.flatnonzero(~starts | np.append(~starts[1:], False))
+        if not len(crowded):
+            break
+        cand = order[crowded]
+        better = _direct(st.fine, st.weights, reps[cand], lattice.n, dtype=dtype)
+        values[cand] = better
+        run = np.cumsum(starts)[crowded]
+        resort = np.lexsort((better, run))
+        order[crowded] = cand[resort]
+        p, run = better[resort], run[resort]
+        split = np.ones(len(p), dtype=bool)
+        split[1:] = (np.diff(p) > rtol * np.abs(p[1:])) | (np.diff(run) != 0)
+        starts[crowded] = split
+    return _classes_distinct(values, order, starts, reps, orbit)
 
 
 # ------------------------------------------------------------------------------------------
 # F2, Eq. (25), and its limits
 # ------------------------------------------------------------------------------------------
-def _full(kernel: Kernel, which: str, r: np.ndarray) -> np.ndarray:
-    """``w`` or ``w'/r`` of the untruncated kernel (only the Gaussian differs from the matrix)."""
-    return kernel._full(r, which)
-
-
-@lru_cache(maxsize=256)
-def _sigma2(kernel: Kernel) -> float:
-    """σ², Eq. (26) (``Kernel.sigma2`` integrates at every access)."""
-    return kernel.sigma2
-
-
 def _integration_radius(kernel: Kernel) -> float:
     return GAUSSIAN_INTEGRATION_RADIUS * kernel.h if kernel.name == "gaussian" else kernel.support_radius
 
@@ -412,7 +422,7 @@ def _radial_rule(kernel: Kernel, panels_per_h: int) -> tuple[np.ndarray, np.ndar
     """Nodes r and ``a = weight · w'(r)/r`` (untruncated) for F2 and F∞; nodes where |a| is
     below 1e-22 of its maximum (the Gaussian beyond ~7h) are dropped."""
     r, w = _panel_rule(kernel, panels_per_h)
-    a = w * _full(kernel, "dw_over_r", r)
+    a = w * kernel.dw_over_r(r, truncated=False)
     keep = np.abs(a) > 1e-22 * np.max(np.abs(a))
     return r[keep], a[keep]
 
@@ -460,7 +470,7 @@ def F2_radial(kernel: Kernel, Kstar) -> np.ndarray:
     oscillation (phase <= 3π per 20 nodes: error ~1e-20); every term is >= 0, so F2 >= 0 and small K* keeps its
     relative accuracy (~1e-15)."""
     kstar = np.asarray(Kstar, dtype=float)
-    sigma2 = _sigma2(kernel)
+    sigma2 = kernel.sigma2
     K = np.abs(kstar.ravel()) / math.sqrt(sigma2)
     panels = np.maximum(1, np.ceil(K * kernel.h / (3.0 * np.pi))).astype(np.int64)  # phase <= 3π
     out = np.empty(len(K))
@@ -477,13 +487,13 @@ def F2_radial(kernel: Kernel, Kstar) -> np.ndarray:
 
 def F_inf(kernel: Kernel) -> float:
     """Eq. (33): ``F∞ = -2σ² ∫ w'(r)/r dr`` (untruncated), the large-K* limit of F2."""
-    return float(-2.0 * _sigma2(kernel) * np.sum(_radial_rule(kernel, 1)[1]))
+    return float(-2.0 * kernel.sigma2 * np.sum(_radial_rule(kernel, 1)[1]))
 
 
 def kernel_moment(kernel: Kernel, p: int) -> float:
     """``μ_p = ∫_{R^d} r^p w(r) dr`` (untruncated); μ_2 = d σ², Eq. (26)."""
     r, w = _panel_rule(kernel, 1, 32)
-    return float(np.sum(w * r**p * _full(kernel, "w", r)))
+    return float(np.sum(w * r**p * kernel.w(r, truncated=False)))
 
 
 def _series_coefficients(moments, sigma2: float, dim: int):
@@ -501,7 +511,7 @@ def F2_series_coefficients(kernel: Kernel, terms: int = 3) -> list:
     """``[a_1, a_2, a_3, ...]`` of ``F2 = Σ a_m K*^{2m}``: a_1 = 1 (Eq. (32)), a_2 = -1/4 for
     every normalised kernel (Eq. (46)), a_3 = μ_4 / (24 d (d+2) σ⁴) depends on the kernel."""
     moments = [kernel_moment(kernel, 2 * i) for i in range(terms)]
-    return _series_coefficients(moments, _sigma2(kernel), kernel.dim)
+    return _series_coefficients(moments, kernel.sigma2, kernel.dim)
 
 
 def F2_series(kernel: Kernel, Kstar, terms: int = 3) -> np.ndarray:
@@ -564,7 +574,7 @@ def F2_wendland_c2_2d(Kstar) -> np.ndarray:
 def lambda_F2(kernel: Kernel, K) -> np.ndarray:
     """Eqs. (24)/(27): ``λ ≈ F2(σK)/σ²`` for wave number K; exact for the continuous SPH
     Laplacian, Eq. (38)."""
-    sigma2 = _sigma2(kernel)
+    sigma2 = kernel.sigma2
     return F2(kernel, math.sqrt(sigma2) * np.asarray(K, dtype=float)) / sigma2
 
 
@@ -600,7 +610,7 @@ def lambda_min_eq34(n: float, spacing: float = 1.0) -> float:
 
 def lambda_max_eq35(kernel: Kernel) -> float:
     """Eq. (35): ``λ_max ≈ F∞/σ²``."""
-    return F_inf(kernel) / _sigma2(kernel)
+    return F_inf(kernel) / kernel.sigma2
 
 
 def condition_number_eq36(kernel: Kernel, n: float, spacing: float = 1.0) -> float:
@@ -610,7 +620,7 @@ def condition_number_eq36(kernel: Kernel, n: float, spacing: float = 1.0) -> flo
 
 def lambda_min_eq47(kernel: Kernel, n: float, spacing: float = 1.0) -> float:
     """Eq. (47): ``λ_min ≈ (2π/L)² [1 - (πσ/L)²]`` ((30) with F2 of (46))."""
-    return lambda_min_eq34(n, spacing) * (1.0 - np.pi**2 * _sigma2(kernel) / (n * spacing) ** 2)
+    return lambda_min_eq34(n, spacing) * (1.0 - np.pi**2 * kernel.sigma2 / (n * spacing) ** 2)
 
 
 def condition_number_eq48(kernel: Kernel, n: float, spacing: float = 1.0) -> float:
@@ -618,9 +628,8 @@ def condition_number_eq48(kernel: Kernel, n: float, spacing: float = 1.0) -> flo
     return lambda_max_eq35(kernel) / lambda_min_eq47(kernel, n, spacing)
 
 
-def _approx_groups(dim: int, n: int):
-    """Distinct non-zero Σ k_j² of the reduced wave indices: (s, multiplicity, representative)."""
-    reps, orbit = symmetry_classes(dim, n)
+def _approx_groups(reps: np.ndarray, orbit: np.ndarray):
+    """Distinct non-zero Σ k_j² over the symmetry classes: (s, multiplicity, representative)."""
     s = np.sum(reps * reps, axis=1)
     values, first, inverse = np.unique(s, return_index=True, return_inverse=True)
     mult = np.bincount(inverse, weights=orbit).astype(np.int64)
@@ -628,16 +637,20 @@ def _approx_groups(dim: int, n: int):
     return values[keep], mult[keep], reps[first[keep]]
 
 
+def _approx_rows(kernel: Kernel, n: int, spacing: float, groups, rows=None) -> list[dict]:
+    s, mult, reps = groups if rows is None else (g[rows] for g in groups)
+    K = 2.0 * np.pi * np.sqrt(s) / n
+    lam = np.atleast_1d(lambda_F2(kernel, K / spacing)) * spacing**2
+    with paused_gc():
+        return [{"k": r, "multiplicity": m, "K": k, "lambda": v}
+                for r, m, k, v in zip(reps.tolist(), mult.tolist(), K.tolist(), lam.tolist())]
+
+
 def approx_table(kernel: Kernel, dim: int, n: int, spacing: float = 1.0) -> list[dict]:
     """Distinct values of Eq. (29) on the cubic lattice: one row per Σ k_j² > 0, ascending,
     ``{"k": non-decreasing representative, "multiplicity", "K": |K| δr, "lambda": δr² λ}``;
     multiplicities sum to n^d - 1.  Classes with equal Σ k_j² (e.g. (0,5), (3,4)) merge."""
-    s, mult, reps = _approx_groups(dim, n)
-    K = 2.0 * np.pi * np.sqrt(s) / n
-    lam = lambda_F2(kernel, K / spacing) * spacing**2
-    with paused_gc():
-        return [{"k": r, "multiplicity": m, "K": k, "lambda": v}
-                for r, m, k, v in zip(reps.tolist(), mult.tolist(), K.tolist(), np.atleast_1d(lam).tolist())]
+    return _approx_rows(kernel, n, spacing, _approx_groups(*symmetry_classes(dim, n)))
 
 
 @contextlib.contextmanager
@@ -663,14 +676,13 @@ class LatticeTheory:
     lattice: object
     exact: DistinctSpectrum
     summary: dict
+    approx_groups: tuple | None = None  # cubic: (Σ k², multiplicity, representative) per row
 
-    @cached_property
-    def approx_table(self) -> list | None:
-        """:func:`approx_table` (cubic lattices), else None."""
-        lat = self.lattice
-        if lat.packing != "cubic":
+    def approx_table(self, rows=None) -> list | None:
+        """:func:`approx_table` (cubic lattices; ``rows``: indices of the rows wanted), else None."""
+        if self.approx_groups is None:
             return None
-        return approx_table(self.kernel, lat.dim, lat.n, lat.spacing)
+        return _approx_rows(self.kernel, self.lattice.n, self.lattice.spacing, self.approx_groups, rows)
 
 
 def _ratio(a: float, b: float) -> float:
@@ -679,7 +691,14 @@ def _ratio(a: float, b: float) -> float:
 
 def lattice_theory(kernel: Kernel, lattice) -> LatticeTheory:
     """Everything the theory has on a perfect periodic lattice, computed once."""
-    exact = exact_distinct(kernel, lattice)
+    _require_periodic(lattice)
+    groups = None
+    if lattice.packing == "cubic":
+        reps, orbit = symmetry_classes(lattice.dim, lattice.n)
+        exact = _cubic_distinct(kernel, lattice, reps, orbit)
+        groups = _approx_groups(reps, orbit)
+    else:
+        exact = exact_distinct(kernel, lattice)
     nonzero = exact.values[exact.values > 0.0]
     lam_min = float(nonzero[0]) if len(nonzero) else math.nan
     lam_max = float(exact.values[-1]) if len(nonzero) else math.nan
@@ -697,7 +716,7 @@ def lattice_theory(kernel: Kernel, lattice) -> LatticeTheory:
         "n_particles": lattice.n_particles,
         "kernel": kernel.name,
         "h_over_dr": h / dr,
-        "sigma": math.sqrt(_sigma2(kernel)),
+        "sigma": math.sqrt(kernel.sigma2),
         "F_inf": F_inf(kernel),
         "lambda_min_exact": lam_min,
         "lambda_max_exact": lam_max,
@@ -716,11 +735,11 @@ def lattice_theory(kernel: Kernel, lattice) -> LatticeTheory:
         "lambda_min_eq36": eq34, "lambda_max_eq36": eq35,
         "lambda_min_eq48": eq47, "lambda_max_eq48": eq35,
         "n_distinct_exact": exact.n_nonzero,
-        "n_distinct_approx": len(_approx_groups(lattice.dim, lattice.n)[0]) if cubic else math.nan,
+        "n_distinct_approx": len(groups[0]) if cubic else math.nan,
         "bound_eq23": bound_eq23(lattice.dim, lattice.n) if cubic else math.nan,
         "n_accidental_coincidences": len(exact.coincidences) if cubic else math.nan,
     }
-    return LatticeTheory(kernel, lattice, exact, summary)
+    return LatticeTheory(kernel, lattice, exact, summary, groups)
 
 
 def lattice_summary(kernel: Kernel, lattice) -> dict:

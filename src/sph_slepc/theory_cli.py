@@ -1,4 +1,5 @@
-"""``python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--packing P] [--json]``
+"""``python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--packing P] [--json]
+[--exact-table]``
 
 The lattice theory alone, for a perfect periodic lattice of spacing δr = 1 (no matrix, no
 PETSc): the exact extreme eigenvalues, condition number and distinct eigenvalues of Eq. (20),
@@ -11,6 +12,8 @@ import argparse
 import json
 import math
 import sys
+
+import numpy as np
 
 from . import theory
 from .kernels import KERNEL_NAMES, make_kernel
@@ -99,9 +102,12 @@ def parse_args(argv: list[str]):
     return args, kernel, lattice
 
 
-def _exact_rows(exact: theory.DistinctSpectrum) -> list[dict]:
-    """Distinct non-zero exact eigenvalues, ascending: {"k" (cubic), "multiplicity", "lambda"}."""
-    pos = exact.values > 0.0
+def _exact_rows(exact: theory.DistinctSpectrum, rows=None) -> list[dict]:
+    """Distinct non-zero exact eigenvalues, ascending: {"k" (cubic), "multiplicity", "lambda"}
+    (``rows``: indices among them, all by default)."""
+    pos = np.flatnonzero(exact.values > 0.0)
+    if rows is not None:
+        pos = pos[rows]
     columns = [exact.multiplicities[pos].tolist(), exact.values[pos].tolist()]
     with theory.paused_gc():
         if exact.k is None:
@@ -110,17 +116,13 @@ def _exact_rows(exact: theory.DistinctSpectrum) -> list[dict]:
 
 
 def report(kernel, lattice, exact_table: bool = False) -> dict:
-    """The JSON object of the command (keys of docs/interfaces: lambda_min, lambda_max,
-    condition_number with exact/approx, condition_number_eq36/48, sigma, F_inf,
-    distinct_eigenvalues, approx_table) with the accidental coincidences, and ``exact_table``
-    when asked for."""
+    """The JSON object of the command: the keys of docs/interfaces (lambda_min, lambda_max,
+    condition_number with exact (20) / approx (30)-(31), condition_number_eq36/48, sigma, F_inf,
+    distinct_eigenvalues {exact, approx, bound_eq23}, approx_table) plus the other
+    approximations, the accidental coincidences and, when asked for, ``exact_table``."""
     t = theory.lattice_theory(kernel, lattice)
     s = t.summary
-    cubic = lattice.packing == "cubic"
-    exact = t.exact
-    out = {
-        key: s[key] for key in ("dim", "n", "packing", "n_particles", "kernel", "h_over_dr")
-    }
+    out = {key: s[key] for key in ("dim", "n", "packing", "n_particles", "kernel", "h_over_dr")}
     out.update({
         "lambda_min": {"exact": s["lambda_min_exact"], "approx": s["lambda_min_eq30"],
                        "eq34": s["lambda_min_eq34"], "eq47": s["lambda_min_eq47"]},
@@ -137,12 +139,12 @@ def report(kernel, lattice, exact_table: bool = False) -> dict:
             "exact": s["n_distinct_exact"],
             "approx": s["n_distinct_approx"],
             "bound_eq23": s["bound_eq23"],
-            "accidental_coincidences": exact.coincidences if cubic else None,
+            "accidental_coincidences": t.exact.coincidences if lattice.packing == "cubic" else None,
         },
-        "approx_table": t.approx_table,
+        "approx_table": t.approx_table(),
     })
     if exact_table:
-        out["exact_table"] = _exact_rows(exact)
+        out["exact_table"] = _exact_rows(t.exact)
     return _finite_or_none(out)
 
 
@@ -157,60 +159,65 @@ def _finite_or_none(value):
 
 
 def _fmt(value, digits: int = 12) -> str:
-    return "—" if value is None else f"{value:.{digits}g}"
+    return "—" if value is None or (isinstance(value, float) and not math.isfinite(value)) else f"{value:.{digits}g}"
 
 
-def _table(rows: list[dict], columns, title: str) -> list[str]:
-    lines = [title, "  " + "".join(f"{name:>{width}}" for name, _, width in columns)]
-    body = rows
-    if len(rows) > 2 * _TABLE_ROWS_SHOWN + 10:
-        body = rows[:_TABLE_ROWS_SHOWN] + [None] + rows[-_TABLE_ROWS_SHOWN:]
-    for row in body:
-        if row is None:
-            lines.append(f"  ... {len(rows) - 2 * _TABLE_ROWS_SHOWN} rows left out (--json gives all)")
-        else:
-            lines.append("  " + "".join(f"{fmt(row):>{width}}" for _, fmt, width in columns))
+def _shown(count: int):
+    """Indices of the rows a readable table shows (both ends of a long one), or None (all)."""
+    if count <= 2 * _TABLE_ROWS_SHOWN + 10:
+        return None
+    return np.r_[0:_TABLE_ROWS_SHOWN, count - _TABLE_ROWS_SHOWN:count]
+
+
+def _table(rows: list[dict], count: int, columns, title: str) -> list[str]:
+    lines = ["", title, "  " + "".join(f"{name:>{width}}" for name, _, width in columns)]
+    for i, row in enumerate(rows):
+        if count > len(rows) and i == _TABLE_ROWS_SHOWN:
+            lines.append(f"  ... {count - len(rows)} rows left out (--json gives all)")
+        lines.append("  " + "".join(f"{fmt(row):>{width}}" for _, fmt, width in columns))
     return lines
 
 
-def readable(r: dict) -> str:
-    """The report as text."""
+_K = ("k", lambda row: str(tuple(row["k"])), 18)
+_MULT = ("multiplicity", lambda row: str(row["multiplicity"]), 14)
+
+
+def readable(t: theory.LatticeTheory, exact_table: bool = False) -> str:
+    """The theory of a lattice as text (the tables' long middles left out)."""
+    s = t.summary
     lines = [
-        f"SPH Laplacian on a periodic {r['packing']} lattice: d = {r['dim']}, n = {r['n']} "
-        f"({r['n_particles']} particles), {r['kernel']}, h/δr = {r['h_over_dr']:g}, δr = 1",
-        f"σ/δr = {_fmt(r['sigma'])}, F∞ = {_fmt(r['F_inf'])}; eigenvalues in 1/δr²",
+        f"SPH Laplacian on a periodic {s['packing']} lattice: d = {s['dim']}, n = {s['n']} "
+        f"({s['n_particles']} particles), {s['kernel']}, h/δr = {s['h_over_dr']:g}, δr = 1",
+        f"σ/δr = {_fmt(s['sigma'])}, F∞ = {_fmt(s['F_inf'])}; eigenvalues in 1/δr²",
         "",
         f"  {'':18}{'exact (20)':>20}{'(30)/(31)':>20}{'(34)/(35)/(36)':>20}{'(47)/(35)/(48)':>20}",
     ]
-    lm, lM, kc = r["lambda_min"], r["lambda_max"], r["condition_number"]
-    for label, values in (("lambda_min", (lm["exact"], lm["approx"], lm["eq34"], lm["eq47"])),
-                          ("lambda_max", (lM["exact"], lM["approx"], lM["eq35"], lM["eq35"])),
-                          ("condition number", (kc["exact"], kc["approx"], kc["eq36"], kc["eq48"]))):
-        lines.append(f"  {label:18}" + "".join(f"{_fmt(v):>20}" for v in values))
-    if r["n_zero_eigenvalues"] != 1:
-        lines.append(f"  {r['n_zero_eigenvalues']} zero eigenvalues: the neighbour graph is disconnected")
-    d = r["distinct_eigenvalues"]
-    lines += ["", f"distinct non-zero eigenvalues: exact (20) {d['exact']}, approx (29) {_fmt(d['approx'])}, "
-                  f"bound (23) {_fmt(d['bound_eq23'])}"]
-    if d["accidental_coincidences"] is not None:
-        if not d["accidental_coincidences"]:
-            lines.append("accidental coincidences of (20): none")
-        for c in d["accidental_coincidences"]:
-            members = ", ".join(f"{tuple(k)} ×{m}" for k, m in zip(c["k"], c["multiplicity"]))
-            lines.append(f"accidental coincidence of (20): λ = {_fmt(c['lambda'])}: {members}")
-    if r["approx_table"] is not None:
-        columns = (("k", lambda row: str(tuple(row["k"])), 18), ("multiplicity", lambda row: str(row["multiplicity"]), 14),
-                   ("K δr", lambda row: _fmt(row["K"], 10), 20), ("δr² λ (29)", lambda row: _fmt(row["lambda"], 12), 22))
-        total = sum(row["multiplicity"] for row in r["approx_table"])
-        lines += [""] + _table(r["approx_table"], columns,
-                               f"Eq. (29): {len(r['approx_table'])} distinct values, multiplicities sum to {total}")
-    if "exact_table" in r:
-        columns = ((("k", lambda row: str(tuple(row["k"])), 18),) if r["packing"] == "cubic" else ()) + (
-            ("multiplicity", lambda row: str(row["multiplicity"]), 14),
-            ("δr² λ (20)", lambda row: _fmt(row["lambda"], 15), 24))
-        total = sum(row["multiplicity"] for row in r["exact_table"])
-        lines += [""] + _table(r["exact_table"], columns,
-                               f"Eq. (20): {len(r['exact_table'])} distinct non-zero values, multiplicities sum to {total}")
+    for label, key in (("lambda_min", "lambda_min"), ("lambda_max", "lambda_max"),
+                       ("condition number", "condition_number")):
+        suffixes = ("_exact", "_eq30_31", "_eq36", "_eq48")
+        lines.append(f"  {label:18}" + "".join(f"{_fmt(s.get(key + x)):>20}" for x in suffixes))
+    if s["n_zero_exact"] != 1:
+        lines.append(f"  {s['n_zero_exact']} zero eigenvalues: the neighbour graph is disconnected")
+    lines += ["", f"distinct non-zero eigenvalues: exact (20) {s['n_distinct_exact']}, "
+                  f"approx (29) {_fmt(s['n_distinct_approx'])}, bound (23) {_fmt(s['bound_eq23'])}"]
+    cubic = s["packing"] == "cubic"
+    if cubic and not t.exact.coincidences:
+        lines.append("accidental coincidences of (20): none")
+    for c in t.exact.coincidences:
+        members = ", ".join(f"{tuple(k)} ×{m}" for k, m in zip(c["k"], c["multiplicity"]))
+        lines.append(f"accidental coincidence of (20): λ = {_fmt(c['lambda'])}: {members}")
+    if cubic:
+        count = s["n_distinct_approx"]
+        columns = (_K, _MULT, ("K δr", lambda row: _fmt(row["K"], 10), 20),
+                   ("δr² λ (29)", lambda row: _fmt(row["lambda"], 12), 22))
+        lines += _table(t.approx_table(_shown(count)), count, columns,
+                        f"Eq. (29): {count} distinct values, multiplicities sum to {s['n_particles'] - 1}")
+    if exact_table:
+        count = s["n_distinct_exact"]
+        columns = ((_K,) if cubic else ()) + (_MULT, ("δr² λ (20)", lambda row: _fmt(row["lambda"], 15), 24))
+        total = int(np.sum(t.exact.multiplicities[t.exact.values > 0.0]))
+        lines += _table(_exact_rows(t.exact, _shown(count)), count, columns,
+                        f"Eq. (20): {count} distinct non-zero values, multiplicities sum to {total}")
     return "\n".join(lines)
 
 
@@ -221,7 +228,14 @@ def main(argv: list[str]) -> int:
         if stop.message:
             print(f"{PROG}: {stop.message.strip()}", file=sys.stderr if stop.status else sys.stdout)
         return stop.status
-    r = report(kernel, lattice, exact_table=args.exact_table)
-    with theory.paused_gc():
-        print(json.dumps(r, check_circular=False) if args.json else readable(r))
+    if args.json:
+        r = report(kernel, lattice, exact_table=args.exact_table)
+        with theory.paused_gc():
+            text = json.dumps(r, check_circular=False)
+    else:
+        text = readable(theory.lattice_theory(kernel, lattice), exact_table=args.exact_table)
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:  # e.g. piped into head
+        sys.stdout = None
     return 0
