@@ -40,7 +40,8 @@ def dense_minus_laplacian(kernel, positions, volume, box=None) -> np.ndarray:
         shifts = np.zeros((1, dim))
     else:
         box = np.asarray(box, dtype=float)
-        reach = [int(math.ceil(R / L)) + 1 for L in box]
+        # positions lie in [0, L): |x_a - x_b + m L| < R needs |m| <= ceil(R / L)
+        reach = [int(math.ceil(R / L)) for L in box]
         shifts = np.array(list(itertools.product(*[range(-m, m + 1) for m in reach]))) * box
     W = np.zeros((n, n))
     for s in shifts:

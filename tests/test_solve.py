@@ -144,3 +144,13 @@ def test_non_convergence_is_an_error_naming_the_reason(write_case, comm):
     data["solve"] = {"tol": 1e-14}
     with pytest.raises(NotConvergedError, match="DIVERGED_ITS"):
         run(write_case, data, comm, petsc_options={"eps_max_it": "1"})
+
+
+def test_theory_modes_are_stored_beside_the_full_spectrum(write_case, comm):
+    case, res = run(write_case, lattice_case(2, 10), comm)
+    K, approx = res.theory_modes["wave_numbers"], res.theory_modes["eigenvalues_eq29"]
+    assert len(K) == 100 and K[0] == 0.0
+    # the lowest non-zero mode is k = (1, 0): |K| = 2π/(n δr), and (29) overestimates it (paper §4.1)
+    assert K[1] == pytest.approx(2 * np.pi / 10, rel=1e-14)
+    assert approx[1] == pytest.approx(res.theory["lambda_min_eq30"], rel=1e-12)
+    assert np.all(approx[1:] >= res.eigenvalues_exact[1:] * (1 - 1e-12))

@@ -174,13 +174,17 @@ def _add_theory(results: Results, kernel, lattice, say) -> None:
     summary = theory.lattice_summary(kernel, lattice)
     results.theory = summary
     if results.eigenvalues is not None:
-        results.eigenvalues_exact = theory.exact_spectrum(kernel, lattice)
+        k, lam = theory.exact_modes(kernel, lattice)
+        order = np.argsort(lam, kind="stable")
+        K = np.linalg.norm(k, axis=1)[order]
+        results.eigenvalues_exact = lam[order]
+        results.theory_modes = {"wave_numbers": K, "eigenvalues_eq29": theory.lambda_F2(kernel, K)}
     if not np.isnan(results.condition_number):
         for key in ("lambda_min", "lambda_max", "condition_number"):
             exact = summary[f"{key}_exact"]
             say(f"  {key}: exact (20) {exact:.15g}, relative error {getattr(results, key) / exact - 1:+.2e}")
         for key in ("condition_number_eq30_31", "condition_number_eq36", "condition_number_eq48"):
-            if key in summary:
+            if np.isfinite(summary.get(key, np.nan)):
                 say(f"  {key} = {summary[key]:.6g}")
 
 

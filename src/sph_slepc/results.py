@@ -45,6 +45,7 @@ class Results:
     density: dict | None = None  # {"x": ..., "density": ..., "moments": ..., ...}
     theory: dict | None = None  # lattice_summary() values
     eigenvalues_exact: np.ndarray | None = None
+    theory_modes: dict = field(default_factory=dict)  # per exact eigenvalue: wave_numbers, eigenvalues_eq29
     eigenvectors: dict = field(default_factory=dict)  # name -> (N,) array
     timings: dict = field(default_factory=dict)  # stage -> seconds (max over ranks)
     versions: dict = field(default_factory=dict)
@@ -131,6 +132,8 @@ def _fill(f: h5py.File, r: Results) -> None:
                 g.attrs[key] = _attr(value)
         if r.eigenvalues_exact is not None:
             g.create_dataset("eigenvalues_exact", data=r.eigenvalues_exact)
+        for key, values in r.theory_modes.items():
+            g.create_dataset(key, data=values)
     if r.eigenvectors:
         g = f.create_group("eigenvectors")
         for name, vec in r.eigenvectors.items():
