@@ -18,10 +18,10 @@ from mpi4py import MPI
 
 from sph_slepc import theory
 from sph_slepc.kernels import make_kernel
-from sph_slepc.laplacian import assemble_rows
-from sph_slepc.particles import Lattice, ownership_range
+from sph_slepc.particles import Lattice
 from sph_slepc.petsc.eigen import NotConvergedError, solve_extreme
-from sph_slepc.petsc.matrix import constant_vector, create_matrix
+from sph_slepc.petsc.matrix import constant_vector
+from sph_slepc.pipeline import assemble_matrix
 
 
 def main():
@@ -37,11 +37,7 @@ def main():
     lattice = Lattice(args.dim, args.n)
     kernel = make_kernel(args.kernel, args.dim, args.h_over_dr)
     N = lattice.n_particles
-    s, e = ownership_range(N, comm.rank, comm.size)
-    cand = lattice.neighbour_candidates(s, e, kernel.support_radius)
-    rows = assemble_rows(kernel, lattice.volume, s, lattice.positions(np.arange(s, e)),
-                         lattice.positions(cand), cand, N, lattice.box)
-    mat = create_matrix(rows, comm)
+    mat, _ = assemble_matrix(lattice, kernel, comm)
     exact = theory.exact_spectrum(kernel, lattice)
     exact_min, exact_max = exact[1], exact[-1]
     variants = {

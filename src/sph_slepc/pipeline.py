@@ -15,7 +15,7 @@ from slepc4py import SLEPc
 from . import __version__
 from .config import Case
 from .kernels import make_kernel
-from .laplacian import assemble_rows
+from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
 from .petsc.components import connected_components
 from .petsc.eigen import NotConvergedError, full_spectrum, solve_extreme
@@ -51,6 +51,18 @@ def _vector_on_root(vec: PETSc.Vec, comm: MPI.Comm) -> np.ndarray | None:
     return _gather(comm, vec.getArray().copy())
 
 
+def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, LocalRows]:
+    """-L (Eqs. (1)-(2)) of a particle set as an MPI AIJ matrix: each rank builds the rows of
+    its own index block from its particles and their halo."""
+    start, end = ownership_range(particles.n_particles, comm.rank, comm.size)
+    candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
+    rows = assemble_rows(
+        kernel, particles.volume, start, particles.positions(np.arange(start, end)),
+        particles.positions(candidates), candidates, particles.n_particles, particles.box,
+    )
+    return create_matrix(rows, comm), rows
+
+
 def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
     """-L without row and column 0 (the paper's pinned pressure), and the indicators of the
     components that do not contain particle 0 (still null vectors of the pinned matrix)."""
@@ -80,13 +92,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         f"{comm.size} rank{'s' if comm.size > 1 else ''}")
 
     with _timed(timings, "assembly", comm):
-        own = particles.positions(np.arange(start, end))
-        candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
-        rows = assemble_rows(
-            kernel, particles.volume, start, own, particles.positions(candidates), candidates,
-            n_global, particles.box,
-        )
-        mat = create_matrix(rows, comm)
+        mat, rows = assemble_matrix(particles, kernel, comm)
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
     say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
 
@@ -109,7 +115,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
             "slepc": "%d.%d.%d" % SLEPc.Sys.getVersion(),
         },
     )
-    results.positions = _gather(comm, own)
+    results.positions = _gather(comm, particles.positions(np.arange(start, end)))
     results.volumes = None if comm.rank else np.full(n_global, particles.volume)
     results.source_index = getattr(particles, "source_index", None) if comm.rank == 0 else None
 
