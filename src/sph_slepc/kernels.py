@@ -74,13 +74,14 @@ def _wendland_piece(name: str, dim: int) -> _Piece:
     m, p = _wendland_factors(name, dim)
     dpoly = -m * p + Polynomial([1.0, -1.0]) * p.deriv()
     assert abs(dpoly.coef[0]) < 1e-12
-    e = Polynomial(dpoly.coef[1:])
+    pc, ec = p.coef, dpoly.coef[1:]
+    polyval = np.polynomial.polynomial.polyval
     return _Piece(
         0.0,
         2.0,
-        lambda q: (1.0 - 0.5 * q) ** m * p(0.5 * q),
-        lambda q: 0.25 * q * (1.0 - 0.5 * q) ** (m - 1) * e(0.5 * q),
-        lambda q: 0.25 * (1.0 - 0.5 * q) ** (m - 1) * e(0.5 * q),
+        lambda q: (1.0 - 0.5 * q) ** m * polyval(0.5 * q, pc),
+        lambda q: 0.25 * q * (1.0 - 0.5 * q) ** (m - 1) * polyval(0.5 * q, ec),
+        lambda q: 0.25 * (1.0 - 0.5 * q) ** (m - 1) * polyval(0.5 * q, ec),
     )
 
 
@@ -183,6 +184,10 @@ class Kernel:
             out[inside] = vals[inside]
             return out
         func = {"w": "f", "dw": "df", "dw_over_r": "g"}[which]
+        if len(self._pieces) == 1:
+            # one piece from 0 (Wendland): it vanishes at its end, so clip instead of masking
+            piece = self._pieces[0]
+            return getattr(piece, func)(np.minimum(q, piece.hi))
         for piece in self._pieces:
             sel = (q >= piece.lo) & (q < piece.hi)
             if np.any(sel):

@@ -31,10 +31,11 @@ def periodic_images(positions: np.ndarray, index: np.ndarray, box, radius: float
     return x, idx
 
 
-def pairs_within(targets: np.ndarray, sources: np.ndarray, radius: float):
-    """All pairs (i, j, |t_i - s_j|) with distance < ``radius``: target rows i, source rows j."""
+def pairs_within(targets: np.ndarray, sources, radius: float):
+    """All pairs (i, j, |t_i - s_j|) with distance < ``radius``: target rows i, source rows j
+    (``sources``: positions, or their cKDTree)."""
     tree_t = cKDTree(targets)
-    tree_s = cKDTree(sources)
+    tree_s = sources if isinstance(sources, cKDTree) else cKDTree(sources)
     coo = tree_t.sparse_distance_matrix(tree_s, radius, output_type="ndarray")
     i = coo["i"].astype(np.int64)
     j = coo["j"].astype(np.int64)
