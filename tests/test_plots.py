@@ -118,12 +118,75 @@ def _has_theory() -> bool:
     return hasattr(theory, "lattice_summary") and hasattr(theory, "exact_spectrum")
 
 
+@pytest.fixture(scope="module")
+def lattice(folder):
+    """The paper's §4.1 case: d = 2, n = 10, Wendland C2, h/δr = 2, full spectrum, theory."""
+    return run(folder, "theory", solve={"spectrum": "full"}, theory="auto")[1]
+
+
+def drawn(path: str, kind: str):
+    """The Axes of figure ``kind`` of ``path``, drawn as ``write_plots`` draws it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sph_slepc.plots import _figures
+
+    fig, ax = plt.subplots()
+    dict(_figures(read_results(path)))[kind](ax)
+    plt.close(fig)
+    return ax
+
+
 @pytest.mark.skipif(not _has_theory(), reason="sph_slepc.theory (lattice_summary, exact_spectrum) not there yet")
-def test_plots_with_theory(folder):
-    _, path = run(folder, "theory", solve={"spectrum": "full"}, theory="auto")
-    r = read_results(path)
+def test_plots_with_theory(lattice):
+    r = read_results(lattice)
     assert "lambda_min_exact" in r["theory"] and len(r["theory"]["eigenvalues_exact"]) == r["n_particles"]
+    assert len(r["theory"]["wave_numbers"]) == len(r["theory"]["eigenvalues_eq29"]) == r["n_particles"]
+    assert set(write_plots(lattice)) == {"spectrum", "distribution", "F2", "summary"}
+
+
+def test_no_F2_figure_for_a_free_surface(folder):
+    from sph_slepc.plots import _f2_data
+
+    _, path = run(folder, "free", particles={"periodic": False}, solve={"spectrum": "full"}, theory="auto")
+    r = read_results(path)
+    assert "wave_numbers" not in r.get("theory", {}) and _f2_data(r) is None
     assert set(write_plots(path)) == {"spectrum", "distribution", "summary"}
+    assert not os.path.exists(os.path.splitext(path)[0] + "-F2.png")
+
+
+def test_F2_figure_data(lattice):
+    """STEM-F2's points and curve: numerical σ²λ paired with the exact (20) by sorted order, the
+    F2 curve through (29) at every mode, and (29) above the exact values, well above at the
+    largest K* (paper §4.1: (29) overestimates λ, worst at large K)."""
+    from sph_slepc.plots import _f2_data
+
+    r = read_results(lattice)
+    data = _f2_data(r)
+    Kstar, exact = data["Kstar"], data["exact"]
+    np.testing.assert_allclose(data["numerical"], exact, rtol=0, atol=1e-10 * exact[-1])
+    top = np.argmax(Kstar)  # k = (5, 5): K* = π √2 σ/δr
+    assert Kstar[top] == pytest.approx(np.pi * np.sqrt(2) * r["sigma"] / r["spacing"], rel=1e-12)
+    assert data["grid"][0] == 0 and Kstar[top] < data["grid"][-1] < 1.1 * Kstar[top]
+    curve = np.interp(Kstar, data["grid"], data["F2"])  # the grid holds every mode's K*
+    np.testing.assert_allclose(curve, r["sigma"] ** 2 * r["theory"]["eigenvalues_eq29"], rtol=1e-12)
+    assert np.all(exact[1:] < curve[1:])
+    assert exact[top] < curve[top] - 0.03  # σ²λ_max = 1.891 < F2 = 1.924 (h/δr = 2)
+
+
+def test_distribution_shows_eq29(lattice):
+    """The (29) series of the distribution: 19 distinct values at n = 10, as (0, 5) and (3, 4)
+    merge (multiplicities 2 + 8), against 20 exact ones; the multiplicities sum to n² − 1."""
+    ax = drawn(lattice, "distribution")
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == ["numerical: 20 distinct values", "exact, Eq. (20): 20 distinct values",
+                      "approx. Eq. (29): 19 distinct values"]
+    counts = {line.get_label(): line.get_ydata() for line in ax.get_lines()}
+    exact, approx = counts[labels[1]], counts[labels[2]]
+    assert exact.sum() == approx.sum() == 99
+    assert 10 not in exact and list(approx).count(10) == 1
 
 
 def test_write_modes(full):

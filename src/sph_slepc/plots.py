@@ -5,13 +5,16 @@
 - ``STEM-spectrum.png``: the sorted eigenvalues against their index, the exact ones (20)
   overlaid, λ_min and λ_max marked;
 - ``STEM-distribution.png``: the distinct non-zero eigenvalues with bars of their multiplicity,
-  numerical and exact (20) (a histogram instead when the spectrum has no multiplicities);
+  numerical, exact (20) and approximate (29) (a histogram instead when the spectrum has no
+  multiplicities);
+- ``STEM-F2.png`` (perfect periodic lattices, full spectrum): the paper's σ²λ against
+  K* = σ|k|, exact (20) and numerical, over the curve F2 (25), its small-K* forms (32), (46)
+  and F∞;
 - ``STEM-density.png``: the spectral density (KPM), over a normalised histogram of the full
   spectrum when both are in the file;
 - ``STEM-summary.png``: a table of λ_min, λ_max and κ, numerical and theoretical.
 
-Eigenvalues are shown as δr² λ (units of 1/δr²).  The paper's σ²λ against K* = σK over the F2
-curve needs the wave numbers of the eigenvalues, which the results file does not hold yet.
+Eigenvalues are shown as δr² λ (units of 1/δr²), and as σ²λ over F2.
 """
 from __future__ import annotations
 
@@ -41,30 +44,10 @@ def write_plots(results_path: str) -> list[str]:
     import matplotlib.pyplot as plt
 
     r = read_results(results_path)
-    dr = float(r.get("spacing", 1.0))
-    scale = dr**2  # λ -> δr² λ
-    spectrum = r.get("spectrum", {})
-    theory = r.get("theory", {})
-    eig = _scaled(spectrum.get("eigenvalues"), scale)
-    exact = _scaled(theory.get("eigenvalues_exact"), scale)
-    extremes = scale * np.array([r.get("lambda_min", np.nan), r.get("lambda_max", np.nan)], dtype=float)
-    has_spectrum = eig is not None and _nonzero(eig).size > 0
-    if has_spectrum:  # the spectrum's own extremes where SLEPc gave none
-        extremes = np.where(np.isfinite(extremes), extremes, (_nonzero(eig)[0], eig[-1]))
-
-    figures = []
-    if has_spectrum:
-        figures.append(("spectrum", lambda ax: _spectrum(ax, eig, exact, extremes)))
-        figures.append(("distribution", lambda ax: _distribution(ax, eig, exact)))
-    if "density" in spectrum:
-        figures.append(("density", lambda ax: _density(ax, spectrum["density"], eig, scale, extremes)))
-    if "lambda_min" in r and "lambda_max" in r:
-        figures.append(("summary", lambda ax: _summary(ax, r, theory, dr, extremes)))
-
     stem = os.path.splitext(results_path)[0]
     written = []
     with plt.rc_context(_STYLE):
-        for name, draw in figures:
+        for name, draw in _figures(r):
             fig, ax = plt.subplots()
             try:
                 draw(ax)
@@ -77,6 +60,34 @@ def write_plots(results_path: str) -> list[str]:
                 plt.close(fig)
             written.append(path)
     return written
+
+
+def _figures(r: dict) -> list:
+    """``[(kind, draw(ax)), ...]``: the figures the results dict ``r`` has the data for."""
+    dr = float(r.get("spacing", 1.0))
+    scale = dr**2  # λ -> δr² λ
+    spectrum = r.get("spectrum", {})
+    theory = r.get("theory", {})
+    eig = _scaled(spectrum.get("eigenvalues"), scale)
+    exact = _scaled(theory.get("eigenvalues_exact"), scale)
+    approx = _scaled(theory.get("eigenvalues_eq29"), scale)
+    extremes = scale * np.array([r.get("lambda_min", np.nan), r.get("lambda_max", np.nan)], dtype=float)
+    has_spectrum = eig is not None and _nonzero(eig).size > 0
+    if has_spectrum:  # the spectrum's own extremes where SLEPc gave none
+        extremes = np.where(np.isfinite(extremes), extremes, (_nonzero(eig)[0], eig[-1]))
+
+    figures = []
+    if has_spectrum:
+        figures.append(("spectrum", lambda ax: _spectrum(ax, eig, exact, extremes)))
+        figures.append(("distribution", lambda ax: _distribution(ax, eig, exact, approx)))
+    f2 = _f2_data(r)
+    if f2 is not None:
+        figures.append(("F2", lambda ax: _f2(ax, f2, float(r["F_inf"]))))
+    if "density" in spectrum:
+        figures.append(("density", lambda ax: _density(ax, spectrum["density"], eig, scale, extremes)))
+    if "lambda_min" in r and "lambda_max" in r:
+        figures.append(("summary", lambda ax: _summary(ax, r, theory, dr, extremes)))
+    return figures
 
 
 def _scaled(values, scale: float):
@@ -129,28 +140,75 @@ def _spectrum(ax, eig, exact, extremes):
     ax.legend(loc="lower right")
 
 
-def _distribution(ax, eig, exact):
+#: The distribution's series (numerical, exact (20), approximate (29)): markers at the
+#: multiplicities (bars for the first), or histograms.
+_MARKERS = (dict(marker="o", ms=5), dict(marker="o", ms=9, mfc="none"), dict(marker="s", ms=6, mfc="none", mew=1.2))
+_HISTOGRAMS = (dict(histtype="stepfilled", alpha=0.6), dict(histtype="step"), dict(histtype="step", ls="--"))
+
+
+def _distribution(ax, eig, exact, approx):
     """Bars of multiplicity at the distinct non-zero eigenvalues (the paper's style), or a
     histogram when (nearly) all eigenvalues are simple."""
-    series = [(eig, "numerical", "C0")] + ([(exact, "exact, Eq. (20)", "C1")] if exact is not None else [])
-    series = [(_nonzero(v), label, c) for v, label, c in series]
+    named = ((eig, "numerical"), (exact, "exact, Eq. (20)"), (approx, "approx. Eq. (29)"))
+    series = [(_nonzero(v), label, f"C{i}") for i, (v, label) in enumerate(named) if v is not None]
     if len(_distinct(series[0][0])[0]) <= len(series[0][0]) // 2:
-        for (v, label, colour), bars in zip(series, (True, False)):
+        for i, ((v, label, colour), style) in enumerate(zip(series, _MARKERS)):
             values, counts = _distinct(v)
-            if bars:
-                ax.vlines(values, 0, counts, color=colour, lw=2.0)
-            ax.plot(values, counts, ls="none", marker="o", ms=5 if bars else 9, color=colour,
-                    mfc=colour if bars else "none", label=f"{label}: {len(values)} distinct values")
+            if i == 0:
+                ax.vlines(values, 0, counts, color=colour, lw=2.0 if len(values) <= 60 else 1.0)
+            ax.plot(values, counts, ls="none", color=colour, label=f"{label}: {len(values)} distinct values", **style)
         ax.set_ylabel("multiplicity")
         ax.set_ylim(0, 1.1 * ax.get_ylim()[1])
     else:
         bins = _bins(series[0][0])
-        for (v, label, colour), kind in zip(series, ("stepfilled", "step")):
-            ax.hist(v, bins=bins, histtype=kind, color=colour, alpha=0.6 if kind == "stepfilled" else 1,
-                    lw=1.5, label=label)
+        for (v, label, colour), style in zip(series, _HISTOGRAMS):
+            ax.hist(v, bins=bins, color=colour, lw=1.5, label=label, **style)
         ax.set_ylabel("number of eigenvalues")
     ax.set_xlabel(f"{_LAMBDA} (non-zero eigenvalues)")
     ax.legend(loc="upper left")
+
+
+def _f2_data(r: dict) -> dict | None:
+    """The data of ``STEM-F2.png`` from a results dict, or None without ``theory/wave_numbers``:
+    ``Kstar`` = σ|k| and ``exact`` = σ²λ of the exact modes (20) (ascending), ``numerical`` = σ²λ
+    of the sorted numerical spectrum, paired with the exact one by order (None unless of the same
+    length), and Eq. (25) ``F2`` on ``grid``, a fine K* grid from 0 to a bit past the largest K*
+    that holds every mode's K* (so the curve is exact there)."""
+    theory = r.get("theory", {})
+    if "wave_numbers" not in theory:
+        return None
+    from .kernels import make_kernel
+    from .theory import F2
+
+    sigma = float(r["sigma"])
+    kstar = sigma * np.asarray(theory["wave_numbers"], dtype=float)
+    exact = sigma**2 * np.asarray(theory["eigenvalues_exact"], dtype=float)
+    numerical = _scaled(r.get("spectrum", {}).get("eigenvalues"), sigma**2)
+    grid = np.union1d(np.linspace(0.0, 1.05 * kstar.max(), 501), kstar)
+    kernel = make_kernel(r["kernel"], r["dim"], r["h_over_dr"], r["spacing"])
+    return {"Kstar": kstar, "exact": exact, "grid": grid, "F2": F2(kernel, grid),
+            "numerical": numerical if numerical is not None and len(numerical) == len(exact) else None}
+
+
+def _f2(ax, data, f_inf):
+    """σ²λ against K* = σ|k| over F2 (25), K*² (32), K*² − K*⁴/4 (46) and F∞ (the paper's §4.1)."""
+    from .theory import F2_eq32, F2_eq46
+
+    grid = data["grid"]
+    ax.plot(grid, data["F2"], color="k", lw=1.6, label=r"$F_2(K^*)$, Eq. (25)")
+    ax.plot(grid, F2_eq32(grid), color="C2", ls="--", lw=1.2, label=r"$K^{*2}$, Eq. (32)")
+    ax.plot(grid, F2_eq46(grid), color="C4", ls="-.", lw=1.2, label=r"$K^{*2} - K^{*4}/4$, Eq. (46)")
+    ax.axhline(f_inf, color="C3", ls=":", lw=1.4, label=rf"$F_\infty$ = {f_inf:.5g}")
+    ax.plot(data["Kstar"], data["exact"], ls="none", marker="o", ms=7, mfc="none", color="C1",
+            clip_on=False, label="exact, Eq. (20)")
+    if data["numerical"] is not None:
+        ax.plot(data["Kstar"], data["numerical"], ls="none", marker=".", ms=4, color="C0", clip_on=False,
+                label="numerical")
+    ax.set_xlim(0.0, grid[-1])
+    ax.set_ylim(0.0, 1.12 * max(f_inf, data["F2"].max()))
+    ax.set_xlabel(r"$K^* = \sigma K$")
+    ax.set_ylabel(r"$\sigma^2\lambda$")
+    ax.legend(loc="lower right")
 
 
 def _density(ax, density, eig, scale, extremes):
