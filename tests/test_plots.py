@@ -103,11 +103,21 @@ def test_density_over_the_full_spectrum(folder, full, density):
 
 
 def test_disordered_spectrum_without_extremes(folder):
-    """Simple eigenvalues (histogram, not multiplicity bars) and λ_min, λ_max NaN in the file."""
+    """Simple eigenvalues (histogram, not multiplicity bars); the extremes come from the dense
+    spectrum when no eigensolve was asked for."""
     _, path = run(folder, "jitter", n=8, particles={"jitter": 0.2}, solve={"extremes": False, "spectrum": "full"})
     r = read_results(path)
-    assert np.isnan(r["lambda_min"]) and np.isnan(r["lambda_max"])
+    assert "lambda_min" not in r["solver"]
+    assert r["lambda_min"] == r["spectrum"]["eigenvalues"][1] and r["lambda_max"] == r["spectrum"]["eigenvalues"][-1]
     assert set(write_plots(path)) == {"spectrum", "distribution", "summary"}
+
+
+def test_density_alone_has_no_extremes(folder):
+    """λ_min and λ_max are NaN in the file: the figures must not need them."""
+    _, path = run(folder, "density-only", n=8, solve={"extremes": False, "spectrum": "density"})
+    r = read_results(path)
+    assert np.isnan(r["lambda_min"]) and np.isnan(r["lambda_max"])
+    assert set(write_plots(path)) == {"density", "summary"}
 
 
 def _has_theory() -> bool:

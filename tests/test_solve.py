@@ -154,3 +154,13 @@ def test_theory_modes_are_stored_beside_the_full_spectrum(write_case, comm):
     assert K[1] == pytest.approx(2 * np.pi / 10, rel=1e-14)
     assert approx[1] == pytest.approx(res.theory["lambda_min_eq30"], rel=1e-12)
     assert np.all(approx[1:] >= res.eigenvalues_exact[1:] * (1 - 1e-12))
+
+
+def test_a_full_spectrum_alone_gives_the_extremes(write_case, comm):
+    data = lattice_case(2, 12, jitter=0.1)
+    data["solve"] = {"extremes": False, "spectrum": "full"}
+    case, res = run(write_case, data, comm)
+    dense = np.linalg.eigvalsh(brute_force_case(case))
+    assert res.solves == {}
+    assert res.lambda_min == pytest.approx(dense[1], rel=1e-10)
+    assert res.condition_number == pytest.approx(dense[-1] / dense[1], rel=1e-10)

@@ -151,6 +151,11 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         with _timed(timings, "spectrum", comm):
             results.eigenvalues = full_spectrum(operator)
         say(f"  full spectrum: {len(results.eigenvalues)} eigenvalues by LAPACK in {timings['spectrum']:.3f} s")
+        if not case.solve.extremes:  # the extremes of the dense spectrum, past the null space
+            results.lambda_min = float(results.eigenvalues[len(deflation)])
+            results.lambda_max = float(results.eigenvalues[-1])
+            results.condition_number = results.lambda_max / results.lambda_min
+            say(f"  condition_number = {results.condition_number:.15g} (from the full spectrum)")
     elif case.solve.spectrum == "density":
         d = case.solve.density
         upper = 1.01 * results.lambda_max if case.solve.extremes else gershgorin_upper(operator)
@@ -165,7 +170,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         results.eigenvectors = {k: _vector_on_root(v, comm) for k, v in vectors.items()}
         if case.solve.constant_mode == "pin" and comm.rank == 0:
             results.eigenvectors = {k: np.r_[0.0, v] for k, v in results.eigenvectors.items()}
-    for v in list(vectors.values()) + list(null_space) + list(deflation):
+    for v in {id(v): v for v in [*vectors.values(), *null_space, *deflation]}.values():
         v.destroy()
     if operator is not mat:
         operator.destroy()
