@@ -53,6 +53,20 @@ def test_periodic_lattice_matches_the_exact_spectrum(write_case, comm, dim, n, h
         assert s["relative_residual"] <= s["tol"] and s["tol"] == 1e-10
 
 
+@pytest.mark.parametrize("dim,n,packing", [(2, 6, "hexagonal"), (3, 4, "bcc"), (3, 3, "fcc"), (2, 12, "cubic")])
+def test_numerical_and_exact_spectra_check_each_other(write_case, comm, dim, n, packing):
+    """Eq. (20) against the PETSc matrix for every packing, values and multiplicities."""
+    case, res = run(write_case, lattice_case(dim, n, packing=packing), comm)
+    kernel = make_kernel("wendland-c2", dim, 2.0)
+    exact = theory.exact_spectrum(kernel, case.particles)
+    np.testing.assert_allclose(res.eigenvalues, exact, rtol=0, atol=1e-10 * exact[-1])
+    assert res.condition_number == pytest.approx(exact[-1] / exact[1], rel=1e-8)
+    distinct = theory.exact_distinct(kernel, case.particles)
+    values, multiplicities = theory.distinct_values(res.eigenvalues, rtol=1e-9, atol=1e-9 * exact[-1])
+    np.testing.assert_array_equal(multiplicities, distinct.multiplicities)
+    np.testing.assert_allclose(values, distinct.values, rtol=0, atol=1e-10 * exact[-1])
+
+
 @pytest.mark.parametrize("particles", [
     {"periodic": False},
     {"periodic": True, "jitter": 0.3, "seed": 4},
