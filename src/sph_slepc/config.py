@@ -51,6 +51,7 @@ class SolveSpec:
     spectrum: str = "none"
     tol: float = 1.0e-10
     constant_mode: str = "deflate"
+    lambda_min_ncv: int = 32
     lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
 
@@ -196,6 +197,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "spectrum": (C.choice(*SPECTRUM_MODES), "none", f"full: all N (N ≤ {FULL_SPECTRUM_MAX}); density: KPM"),
         "tol": (C.number(1e-15, 1e-2), 1.0e-10, "SLEPc relative residual tolerance"),
         "constant_mode": (C.choice(*CONSTANT_MODES), "deflate", "deflate the constant, or pin particle 0"),
+        "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),
     },

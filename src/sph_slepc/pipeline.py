@@ -129,6 +129,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         with _timed(timings, "lambda_min", comm):
             solves["lambda_min"], vectors["lambda_min"] = solve_extreme(
                 operator, "lambda_min", "smallest", case.solve.tol, deflation,
+                case_options={"ncv": case.solve.lambda_min_ncv},
                 user_options=petsc_options, return_vector=True,
             )
         with _timed(timings, "lambda_max", comm):
