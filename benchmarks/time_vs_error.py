@@ -5,7 +5,7 @@ the exact answer (Eq. (20)) is known.
     mpiexec -n 2 .venv/bin/python benchmarks/time_vs_error.py --dim 3 --n 30
 
 For each residual tolerance, the λ_min and λ_max solves of sph_slepc (Krylov–Schur, deflated
-constant, ncv 64 for λ_max) and, as the baseline in the same process, SLEPc with its defaults
+constant, ncv 32 for λ_min and 64 for λ_max) and, as the baseline in the same process, SLEPc with its defaults
 (ncv 16) for λ_max. Prints medians and writes benchmarks/out/time-vs-error-*.json.
 """
 import argparse
@@ -41,7 +41,7 @@ def main():
     exact = theory.exact_spectrum(kernel, lattice)
     exact_min, exact_max = exact[1], exact[-1]
     variants = {
-        "lambda_min": ("smallest", {}, exact_min),
+        "lambda_min": ("smallest", {"ncv": 32}, exact_min),
         "lambda_max": ("largest", {"ncv": 64}, exact_max),
         "lambda_max, SLEPc defaults": ("largest", {"ncv": 16}, exact_max),
     }
