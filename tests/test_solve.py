@@ -178,3 +178,28 @@ def test_a_full_spectrum_alone_gives_the_extremes(write_case, comm):
     assert res.solves == {}
     assert res.lambda_min == pytest.approx(dense[1], rel=1e-10)
     assert res.condition_number == pytest.approx(dense[-1] / dense[1], rel=1e-10)
+
+
+@pytest.mark.parametrize("particles", [{}, {"periodic": False, "jitter": 0.3, "seed": 8}])
+def test_preconditioned_davidson_gives_the_same_lambda_min(write_case, comm, particles):
+    data = lattice_case(2, 16, **particles)
+    data["solve"]["lambda_min_method"] = "gd-gamg"
+    case, res = run(write_case, data, comm)
+    dense = np.linalg.eigvalsh(brute_force_case(case))
+    assert res.solves["lambda_min"]["method"] == "gd/precond/gamg"
+    assert res.lambda_min == pytest.approx(dense[1], rel=1e-8)
+    assert res.solves["lambda_min"]["relative_residual"] <= 1e-10
+
+
+def test_auto_method_follows_the_estimated_condition_number(write_case):
+    from sph_slepc.pipeline import lambda_min_method
+
+    def method(dim, n, **particles):
+        case = load_case(write_case({"particles": {"kind": "lattice", "dim": dim, "n": n, **particles}}))
+        return lambda_min_method(case, make_kernel("wendland-c2", dim, 2.0))[0]
+
+    # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 442 at L = 100, 3 980 at L = 300
+    assert method(2, 100) == "krylovschur"
+    assert method(2, 300) == "gd-gamg"
+    assert method(3, 60) == "krylovschur"
+    assert method(2, 300, periodic=False) == "gd-gamg"

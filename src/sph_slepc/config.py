@@ -18,6 +18,11 @@ from .particles import PACKINGS, FileParticles, Lattice
 
 SPECTRUM_MODES = ("none", "full", "density")
 CONSTANT_MODES = ("deflate", "pin")
+LAMBDA_MIN_METHODS = ("auto", "krylovschur", "gd-gamg")
+#: ``lambda_min_method: auto`` takes gd-gamg above this condition number estimated by Eq. (36)
+#: (measured crossover: equal cost at κ ≈ 1 800, 2-D N = 40 000; Krylov–Schur 5× faster at
+#: κ ≈ 70, 3-D N = 64 000; gd-gamg 3× faster at κ ≈ 16 000 and > 15× at κ ≈ 44 000, N = 10⁶).
+GD_GAMG_ABOVE_KAPPA = 2000.0
 THEORY_MODES = ("auto", "off")
 PARTICLE_KINDS = ("lattice", "file")
 
@@ -51,6 +56,7 @@ class SolveSpec:
     spectrum: str = "none"
     tol: float = 1.0e-10
     constant_mode: str = "deflate"
+    lambda_min_method: str = "auto"
     lambda_min_ncv: int = 32
     lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
@@ -197,6 +203,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "spectrum": (C.choice(*SPECTRUM_MODES), "none", f"full: all N (N ≤ {FULL_SPECTRUM_MAX}); density: KPM"),
         "tol": (C.number(1e-15, 1e-2), 1.0e-10, "SLEPc relative residual tolerance"),
         "constant_mode": (C.choice(*CONSTANT_MODES), "deflate", "deflate the constant, or pin particle 0"),
+        "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
         "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),

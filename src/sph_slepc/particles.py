@@ -246,6 +246,11 @@ class FileParticles:
     is_perfect_periodic_lattice = property(lambda self: False)
     source_index = property(lambda self: self._read[1])
 
+    @property
+    def extent(self) -> np.ndarray:
+        """Side lengths: the periodic box, or the bounding box of the points."""
+        return self.box if self.box is not None else np.ptp(self._read[0], axis=0)
+
     def positions(self, indices) -> np.ndarray:
         return self._read[0][np.asarray(indices, dtype=np.int64)]
 

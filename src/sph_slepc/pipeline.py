@@ -13,7 +13,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from . import __version__
-from .config import Case
+from .config import GD_GAMG_ABOVE_KAPPA, Case
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
@@ -61,6 +61,26 @@ def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, Local
         particles.positions(candidates), candidates, particles.n_particles, particles.box,
     )
     return create_matrix(rows, comm), rows
+
+
+#: PETSc options of the λ_min methods: restarted Krylov–Schur (cost grows like √κ per digit), or
+#: generalised Davidson preconditioned by algebraic multigrid (iterations independent of N).
+LAMBDA_MIN_OPTIONS = {
+    "krylovschur": {"eps_type": "krylovschur"},
+    "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
+}
+
+
+def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
+    """The λ_min method of the case, ``auto`` resolved from κ estimated by Eq. (36),
+    ``κ ≈ F∞ (L/(2πσ))²`` with L the longest side of the particle set."""
+    method = case.solve.lambda_min_method
+    if method != "auto":
+        return method, "as the case asks"
+    longest = float(np.max(case.particles.extent))
+    kappa = kernel.F_inf * (longest / (2.0 * np.pi * kernel.sigma)) ** 2
+    method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "krylovschur"
+    return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
 
 
 def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
@@ -126,10 +146,12 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     vectors = {}
     if case.solve.extremes:
         solves = {}
+        method, why = lambda_min_method(case, kernel)
+        say(f"  lambda_min by {method}: {why}")
         with _timed(timings, "lambda_min", comm):
             solves["lambda_min"], vectors["lambda_min"] = solve_extreme(
                 operator, "lambda_min", "smallest", case.solve.tol, deflation,
-                case_options={"ncv": case.solve.lambda_min_ncv},
+                case_options=LAMBDA_MIN_OPTIONS[method] | {"ncv": case.solve.lambda_min_ncv},
                 user_options=petsc_options, return_vector=True,
             )
         with _timed(timings, "lambda_max", comm):

@@ -128,7 +128,10 @@ def solve_extreme(
         res_norm = residual.norm()
         residual.destroy()
         ncv = eps.getDimensions()[1]
-        method = f"{eps.getType()}/{eps.getST().getType()}"
+        st = eps.getST()
+        method = f"{eps.getType()}/{st.getType()}"
+        if st.getType() != "shift":
+            method += f"/{st.getKSP().getPC().getType()}"
         solve = EigenSolve(
             name=name,
             value=value,
