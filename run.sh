@@ -56,7 +56,7 @@ make_venv() {
     printf '%s\n' "$PETSC_DIR/lib/python3/dist-packages" "$SLEPC_DIR/lib/python3/dist-packages" \
         > "$site/sph_slepc_petsc_paths.pth"
     local want stamp="$venv/.sph_slepc-installed"
-    want=$(cat "$here/pyproject.toml" "$0" | sha256sum | cut -c1-16)
+    want=$(cat "$here/pyproject.toml" "$here/run.sh" | sha256sum | cut -c1-16)
     if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
         say "installing sph_slepc into $venv"
         "$venv/bin/python" -m pip install -q --disable-pip-version-check "${pypi_packages[@]}"

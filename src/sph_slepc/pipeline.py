@@ -77,8 +77,10 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     method = case.solve.lambda_min_method
     if method != "auto":
         return method, "as the case asks"
-    longest = float(np.max(case.particles.extent))
-    kappa = kernel.F_inf * (longest / (2.0 * np.pi * kernel.sigma)) ** 2
+    from .theory import condition_number_eq36
+
+    spacing = case.particles.spacing
+    kappa = condition_number_eq36(kernel, float(np.max(case.particles.extent)) / spacing, spacing)
     method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "krylovschur"
     return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
 
