@@ -89,7 +89,11 @@ def test_rows_assembled_in_blocks_equal_the_brute_force_matrix(dim, n, periodic,
             cand = lat.neighbour_candidates(s, e, kernel.support_radius)
             rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)),
                                  lat.positions(cand), cand, N, lat.box)
-            assert np.all(np.diff(rows.indices[rows.indptr[0]:rows.indptr[1]]) > 0)  # sorted
+            for a in range(rows.n_rows):  # columns sorted within each row, in both blocks
+                for ptr, idx in ((rows.diag_indptr, rows.diag_indices), (rows.off_indptr, rows.off_indices)):
+                    assert np.all(np.diff(idx[ptr[a]:ptr[a + 1]]) > 0)
+            assert np.all((rows.diag_indices >= 0) & (rows.diag_indices < e - s))
+            assert not np.any((rows.off_indices >= s) & (rows.off_indices < e))
             blocks.append(rows.to_scipy().toarray())
         A = np.vstack(blocks)
         np.testing.assert_allclose(A, reference, rtol=0, atol=1e-13 * np.abs(reference).max())
@@ -120,3 +124,30 @@ def test_file_particles_are_sorted_in_space_and_find_their_neighbours(tmp_path, 
         near = np.nonzero((np.sqrt((d * d).sum(-1)) < R).any(0))[0]
         assert set(near) <= cand and set(range(start, end)) <= cand
         assert len(cand) < 300  # a Morton block is compact: not every particle is a candidate
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_rows_with_per_particle_volumes_are_the_symmetrised_laplacian(periodic):
+    """With volumes V_b, the rows are S = D - V^½ G V^½ (D_a = Σ_b G_ab V_b): similar to
+    -L = D - G V of Eq. (1), so the same spectrum, with null vector V^½ 1."""
+    lat = Lattice(2, 7, periodic=periodic, jitter=0.2, seed=5)
+    kernel = make_kernel("wendland-c2", 2, 1.5)
+    N = lat.n_particles
+    x = lat.positions(np.arange(N))
+    V = np.random.default_rng(1).uniform(0.75, 1.25, N)
+    G = dense_minus_laplacian(kernel, x, 1.0, lat.box)  # = diag(Σ G) - G with unit volume
+    G = np.diag(np.diag(G)) - G  # G_ab, zero diagonal
+    minus_L = np.diag(G @ V) - G * V[None, :]
+    blocks = []
+    for rank in range(2):
+        s, e = ownership_range(N, rank, 2)
+        cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+        rows = assemble_rows(kernel, None, s, x[s:e], x[cand], cand, N, lat.box,
+                             own_volumes=V[s:e], source_volumes=V[cand])
+        np.testing.assert_allclose(rows.null_weights, np.sqrt(V[s:e]))
+        blocks.append(rows.to_scipy().toarray())
+    S = np.vstack(blocks)
+    np.testing.assert_allclose(S, S.T, atol=1e-14 * np.abs(S).max())
+    np.testing.assert_allclose(np.linalg.eigvalsh(S), np.sort(np.linalg.eigvals(minus_L).real),
+                               atol=1e-11 * np.abs(S).max())
+    assert np.abs(S @ np.sqrt(V)).max() < 1e-12 * np.abs(S).max()

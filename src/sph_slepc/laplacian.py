@@ -1,9 +1,20 @@
-"""Rows of minus the SPH Laplacian, Eqs. (1)-(2) (plain NumPy/SciPy, no MPI).
+"""Rows of minus the SPH Laplacian, Eqs. (1)-(2), in bounded blocks (plain NumPy/SciPy, no MPI).
 
-``(-L)_ab = -W_ab`` (a ≠ b) and ``(-L)_aa = Σ_{b≠a} W_ab`` with ``W_ab = -2 V w'(r_ab)/r_ab``
-(Eq. (2)); the diagonal is computed as exactly minus the off-diagonal row sum, so ``-L 1 = 0``
-to rounding and the constant vector is the null vector (Eq. (3)).  Under periodicity every
-image within the support adds to ``W_ab``; images of a particle itself cancel in ``-L``.
+Uniform volume V: ``(-L)_ab = -W_ab`` (a ≠ b) and ``(-L)_aa = Σ_{b≠a} W_ab`` with
+``W_ab = -2 V w'(r_ab)/r_ab`` (Eq. (2)); the diagonal is computed as exactly minus the
+off-diagonal row sum, so ``-L 1 = 0`` to rounding and the constant vector is the null vector
+(Eq. (3)).
+
+Per-particle volumes V_b: Eq. (1) without the constant-volume assumption is ``-L = D - G V`` with
+``G_ab = -2 w'(r_ab)/r_ab``, ``V = diag(V_b)``, ``D_a = Σ_b G_ab V_b``.  It is not symmetric, but
+``V^½ (-L) V^-½ = S = D - V^½ G V^½`` is, with the same eigenvalues; the rows built here are
+those of S (``S_ab = -sqrt(V_a V_b) G_ab``), whose null vector is ``V^½ 1`` instead of ``1``.
+
+Under periodicity every image within the support adds to ``G_ab``; images of a particle itself
+cancel in ``-L``.  Rows are produced a block at a time (about ``BLOCK_PAIRS`` pairs) and written
+straight into the rank's final arrays, in PETSc's split MPIAIJ layout: the *diagonal block*
+(columns owned by the rank, local numbering) and the *off-diagonal block* (other columns, global
+numbering).  No array of all pairs, COO triplets or a second CSR copy is ever held.
 """
 from __future__ import annotations
 
@@ -11,38 +22,90 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .kernels import Kernel
-from .neighbours import pairs_within, periodic_images
+from .neighbours import SourceTree, pairs_within
+
+#: Integer type of the CSR arrays (PETSc's default 32-bit PetscInt).
+INDEX_DTYPE = np.int32
+
+#: Pairs handled at once: blocks of rows this size keep the temporaries in cache (a 10x
+#: speed-up over whole-array evaluation measured here, where fresh pages are expensive).
+BLOCK_PAIRS = 1 << 16
 
 
 @dataclass
 class LocalRows:
-    """Rows ``row_start .. row_start + n_rows - 1`` of the global N × N matrix, in CSR form with
-    global, sorted column indices (the diagonal included)."""
+    """Rows ``row_start .. row_start + n_rows - 1`` of the global N × N matrix in split CSR form.
+
+    ``diag_*``: columns ``row_start .. row_start + n_rows - 1`` (the rank's own, numbered from 0,
+    the diagonal included); ``off_*``: every other column, global numbering.  Column indices are
+    sorted within each row.  ``create_matrix`` hands these arrays to PETSc without a copy, after
+    which PETSc renumbers ``off_indices`` (``handed_to_petsc`` is then set)."""
 
     row_start: int
     n_global: int
-    indptr: np.ndarray
-    indices: np.ndarray
-    data: np.ndarray
+    diag_indptr: np.ndarray
+    diag_indices: np.ndarray
+    diag_data: np.ndarray
+    off_indptr: np.ndarray
+    off_indices: np.ndarray
+    off_data: np.ndarray
+    null_weights: np.ndarray | None = None  # V_a^½ of the own rows (per-particle volumes), else None
+    handed_to_petsc: bool = False
 
     @property
     def n_rows(self) -> int:
-        return len(self.indptr) - 1
+        return len(self.diag_indptr) - 1
 
     @property
     def nnz(self) -> int:
-        return len(self.data)
+        return int(self.diag_indptr[-1]) + int(self.off_indptr[-1])
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.diag_indptr, self.diag_indices, self.diag_data,
+                                      self.off_indptr, self.off_indices, self.off_data))
 
     def to_scipy(self) -> sp.csr_matrix:
-        return sp.csr_matrix((self.data, self.indices, self.indptr), shape=(self.n_rows, self.n_global))
+        """The rows as one SciPy CSR matrix with global columns (for tests and small N)."""
+        if self.handed_to_petsc:
+            raise RuntimeError("the off-diagonal columns now belong to PETSc (renumbered)")
+        diag = sp.csr_matrix((self.diag_data, self.diag_indices + self.row_start, self.diag_indptr),
+                             shape=(self.n_rows, self.n_global))
+        off = sp.csr_matrix((self.off_data, self.off_indices, self.off_indptr),
+                            shape=(self.n_rows, self.n_global))
+        out = (diag + off).tocsr()
+        out.sort_indices()
+        return out
 
 
 def pair_weights(kernel: Kernel, volume: float, r: np.ndarray) -> np.ndarray:
     """W_ab = -2 V w'(r_ab)/r_ab, Eq. (2)."""
     return -2.0 * volume * kernel.dw_over_r(r)
+
+
+class _Growing:
+    """A 1-D array filled block by block; it grows in place (``realloc``: large blocks are
+    remapped, not copied) and is trimmed to its length at the end."""
+
+    def __init__(self, dtype, capacity: int = 0):
+        self.array, self.length = np.empty(max(capacity, 1), dtype=dtype), 0
+
+    def reserve(self, capacity: int) -> None:
+        if capacity > len(self.array):
+            self.array.resize(capacity, refcheck=False)
+
+    def extend(self, values: np.ndarray) -> None:
+        need = self.length + len(values)
+        if need > len(self.array):
+            self.reserve(max(need, int(1.25 * len(self.array)) + 4096))
+        self.array[self.length:need] = values
+        self.length = need
+
+    def final(self) -> np.ndarray:
+        self.array.resize(self.length, refcheck=False)
+        return self.array
 
 
 def assemble_rows(
@@ -54,63 +117,91 @@ def assemble_rows(
     source_index: np.ndarray,
     n_global: int,
     box=None,
+    own_volumes: np.ndarray | None = None,
+    source_volumes: np.ndarray | None = None,
 ) -> LocalRows:
-    """Rows of -L for the particles ``own_positions`` (global rows ``row_start ..``), with
-    neighbours taken from ``source_positions`` (global indices ``source_index``; they must
-    contain every particle within the support, the own ones included).  ``box`` makes the set
-    periodic (positions inside ``[0, box)``)."""
-    radius = kernel.support_radius
+    """Rows of -L (uniform ``volume``), or of its symmetrised form S when ``own_volumes`` and
+    ``source_volumes`` are given, for the particles ``own_positions`` (global rows
+    ``row_start ..``), with neighbours taken from ``source_positions`` (global indices
+    ``source_index``; they must contain every particle within the support, the own ones
+    included).  ``box`` makes the set periodic (positions inside ``[0, box)``)."""
     n_rows = len(own_positions)
-    src_x, src_i = periodic_images(source_positions, source_index, box, radius)
-    sources = SourceTree(src_x, src_i, radius)
-    indptr, indices, data = [np.zeros(1, dtype=np.int64)], [], []
+    if n_global > np.iinfo(INDEX_DTYPE).max:
+        raise OverflowError(f"N = {n_global} needs a PETSc built with 64-bit indices")
+    per_particle = own_volumes is not None
+    tree = SourceTree(source_positions, source_index, kernel.support_radius, box)
+    src_vol = None if not per_particle else np.asarray(source_volumes, dtype=float)
+    diag_ptr = np.zeros(n_rows + 1, dtype=np.int64)
+    off_ptr = np.zeros(n_rows + 1, dtype=np.int64)
+    diag_j, diag_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+    off_j, off_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+    own_end = row_start + n_rows
     start, block = 0, 256  # the first block measures the pairs per row
     while start < n_rows:
         stop = min(n_rows, start + block)
-        ptr, col, val = _block_rows(kernel, volume, row_start + start, own_positions[start:stop], sources, n_global)
-        indptr.append(ptr[1:] + indptr[-1][-1])
-        indices.append(col)
-        data.append(val)
-        per_row = max(1.0, len(val) / (stop - start))
+        vols = None if not per_particle else (np.asarray(own_volumes[start:stop], dtype=float), src_vol)
+        d_cnt, d_col, d_val, o_cnt, o_col, o_val = _block_rows(
+            kernel, volume, row_start + start, own_positions[start:stop], tree, n_global,
+            row_start, own_end, vols,
+        )
+        if start == 0:  # reserve for the whole rank from the first block's density
+            scale = 1.05 * n_rows / (stop - start)
+            diag_j.reserve(int(scale * len(d_col)) + 4096), diag_v.reserve(int(scale * len(d_col)) + 4096)
+            off_j.reserve(int(scale * len(o_col)) + 4096), off_v.reserve(int(scale * len(o_col)) + 4096)
+        diag_ptr[start + 1:stop + 1] = d_cnt
+        off_ptr[start + 1:stop + 1] = o_cnt
+        diag_j.extend(d_col), diag_v.extend(d_val)
+        off_j.extend(o_col), off_v.extend(o_val)
+        per_row = max(1.0, (len(d_val) + len(o_val)) / (stop - start))
         start, block = stop, max(16, int(BLOCK_PAIRS / per_row))
-    return LocalRows(row_start, n_global, np.concatenate(indptr),
-                     np.concatenate(indices) if indices else np.zeros(0, dtype=np.int64),
-                     np.concatenate(data) if data else np.zeros(0))
+    np.cumsum(diag_ptr, out=diag_ptr)
+    np.cumsum(off_ptr, out=off_ptr)
+    if max(diag_ptr[-1], off_ptr[-1]) > np.iinfo(INDEX_DTYPE).max:
+        raise OverflowError(f"{diag_ptr[-1] + off_ptr[-1]} non-zeros on one rank: use more ranks")
+    return LocalRows(
+        row_start, n_global,
+        diag_ptr.astype(INDEX_DTYPE), diag_j.final(), diag_v.final(),
+        off_ptr.astype(INDEX_DTYPE), off_j.final(), off_v.final(),
+        null_weights=None if not per_particle else np.sqrt(np.asarray(own_volumes, dtype=float)),
+    )
 
 
-#: Pairs handled at once: blocks of rows this size keep the temporaries in cache (a 10x
-#: speed-up over whole-array evaluation measured here, where fresh pages are expensive).
-BLOCK_PAIRS = 1 << 16
-
-
-class SourceTree:
-    """The k-d tree of the source particles (images included) with their global indices."""
-
-    def __init__(self, positions: np.ndarray, index: np.ndarray, radius: float):
-        self.tree, self.index, self.radius = cKDTree(positions), index, radius
-
-
-def _block_rows(kernel, volume, first_row, targets, sources: SourceTree, n_global):
-    """CSR (indptr, global sorted columns, values) of the rows ``first_row ..`` of -L."""
+def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, own_start, own_end, vols):
+    """Rows ``first_row ..`` of -L (or S) split into the diagonal block (per-row counts, local
+    columns, values; the diagonal entry included) and the off-diagonal block (counts, global
+    columns, values), columns sorted within each row."""
     n = len(targets)
-    i, j, r = pairs_within(targets, sources.tree, sources.radius)
-    col = sources.index[j]
+    i, j, r = pairs_within(targets, tree.tree, tree.radius)
+    col = tree.index[j]
     off = col != first_row + i  # a particle and its own images do not enter -L
-    key = i[off] * n_global + col[off]
-    value = -pair_weights(kernel, volume, r[off])
+    i, j, col, r = i[off], j[off], col[off], r[off]
+    g = -2.0 * kernel.dw_over_r(r)  # G_ab
+    if vols is None:
+        value = -volume * g
+    else:
+        own_v, src_v = vols
+        vb = src_v[tree.source[j]]
+        diagonal = np.bincount(i, weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
+        value = -np.sqrt(own_v[i] * vb) * g
+    key = i * n_global + col
     order = np.argsort(key, kind="stable")
     key, value = key[order], value[order]
-    # one entry per (a, b): images of one neighbour add up
-    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if len(key) else np.zeros(0, dtype=np.int64)
-    value = np.add.reduceat(value, first) if len(key) else value
-    key = key[first]
-    row = key // n_global
-    diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
+    if tree.repeats and len(key):  # one entry per (a, b): images of one neighbour add up
+        first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        value = np.add.reduceat(value, first)
+        key = key[first]
+    row, col = np.divmod(key, n_global)
+    if vols is None:
+        diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
+    local = (col >= own_start) & (col < own_end)
+    d_row, d_col, d_val = row[local], col[local], value[local]
+    d_cnt = np.bincount(d_row, minlength=n)
+    # the diagonal entry goes after the row's own columns below it
+    below = np.bincount(d_row[d_col < first_row + d_row], minlength=n)
+    at = np.concatenate([[0], np.cumsum(d_cnt)[:-1]]) + below
     rows = np.arange(n)
-    key = np.concatenate([key, rows * n_global + first_row + rows])
-    value = np.concatenate([value, diagonal])
-    order = np.argsort(key, kind="stable")
-    key, value = key[order], value[order]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(key // n_global, minlength=n), out=indptr[1:])
-    return indptr, key % n_global, value
+    d_col = np.insert(d_col - own_start, at, first_row - own_start + rows)
+    d_val = np.insert(d_val, at, diagonal)
+    o_row = row[~local]
+    return (d_cnt + 1, d_col.astype(INDEX_DTYPE), d_val,
+            np.bincount(o_row, minlength=n), col[~local].astype(INDEX_DTYPE), value[~local])

@@ -1,4 +1,5 @@
-"""Neighbour search with periodic images (plain NumPy/SciPy, no MPI)."""
+"""All neighbour search: periodic images, the k-d tree of the sources, the pairs (plain
+NumPy/SciPy, no MPI)."""
 from __future__ import annotations
 
 import math
@@ -29,6 +30,22 @@ def periodic_images(positions: np.ndarray, index: np.ndarray, box, radius: float
                     parts_i.append(idx[keep])
         x, idx = np.concatenate(parts_x), np.concatenate(parts_i)
     return x, idx
+
+
+class SourceTree:
+    """The k-d tree of the source particles, periodic images included, with the global index
+    (and position in the source arrays) of every copy.
+
+    ``repeats`` is true when one particle can lie within ``radius`` of a target through two
+    images (some box side shorter than 2 · radius): only then must the pairs of one (a, b) be
+    summed."""
+
+    def __init__(self, positions: np.ndarray, index: np.ndarray, radius: float, box=None):
+        source = np.arange(len(index), dtype=np.int64)
+        x, self.source = periodic_images(positions, source, box, radius)
+        self.index = np.asarray(index, dtype=np.int64)[self.source]
+        self.tree, self.radius = cKDTree(x), radius
+        self.repeats = box is not None and bool(np.min(np.asarray(box, dtype=float)) < 2.0 * radius)
 
 
 def pairs_within(targets: np.ndarray, sources, radius: float):

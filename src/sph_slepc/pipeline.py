@@ -51,15 +51,26 @@ def _vector_on_root(vec: PETSc.Vec, comm: MPI.Comm) -> np.ndarray | None:
     return _gather(comm, vec.getArray().copy())
 
 
-def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, LocalRows]:
-    """-L (Eqs. (1)-(2)) of a particle set as an MPI AIJ matrix: each rank builds the rows of
-    its own index block from its particles and their halo."""
+def local_rows(particles, kernel, comm: MPI.Comm) -> LocalRows:
+    """This rank's rows of -L (Eqs. (1)-(2)), from its own particles and their halo; with
+    per-particle volumes, the rows of the symmetrised S (see ``laplacian``)."""
     start, end = ownership_range(particles.n_particles, comm.rank, comm.size)
     candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
-    rows = assemble_rows(
-        kernel, particles.volume, start, particles.positions(np.arange(start, end)),
-        particles.positions(candidates), candidates, particles.n_particles, particles.box,
+    uniform = getattr(particles, "uniform_volume", particles.volume if hasattr(particles, "volume") else None)
+    volumes = {} if uniform is not None else {
+        "own_volumes": particles.volumes(np.arange(start, end)),
+        "source_volumes": particles.volumes(candidates),
+    }
+    return assemble_rows(
+        kernel, uniform, start, particles.positions(np.arange(start, end)),
+        particles.positions(candidates), candidates, particles.n_particles, particles.box, **volumes,
     )
+
+
+def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, LocalRows]:
+    """-L (Eqs. (1)-(2)) of a particle set as an AIJ matrix on ``comm`` that uses the rows'
+    arrays (no copy): each rank builds the rows of its own index block."""
+    rows = local_rows(particles, kernel, comm)
     return create_matrix(rows, comm), rows
 
 
@@ -114,16 +125,20 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         f"{comm.size} rank{'s' if comm.size > 1 else ''}")
 
     with _timed(timings, "assembly", comm):
-        mat, rows = assemble_matrix(particles, kernel, comm)
+        rows = local_rows(particles, kernel, comm)
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
     say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
 
     with _timed(timings, "components", comm):
-        n_components, labels = connected_components(mat)
+        n_components, labels = connected_components(rows, comm)
+    with _timed(timings, "matrix", comm):
+        mat = create_matrix(rows, comm)
     if n_components > 1:
         say(f"  the neighbour graph has {n_components} connected components: "
             f"{n_components - 1} extra null vectors are deflated as well")
-    null_space = [constant_vector(mat)] if n_components == 1 else indicator_vectors(mat, labels, n_components)
+    weights = rows.null_weights
+    null_space = ([constant_vector(mat, weights)] if n_components == 1
+                  else indicator_vectors(mat, labels, n_components, weights))
 
     results = Results(
         case_name=case.name, case_text=case.text, n_particles=n_global, dim=particles.dim,

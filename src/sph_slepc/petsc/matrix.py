@@ -9,16 +9,20 @@ from ..laplacian import LocalRows
 
 
 def create_matrix(rows: LocalRows, comm: MPI.Comm) -> PETSc.Mat:
-    """MPI AIJ matrix from each rank's own rows, exactly preallocated from the CSR arrays."""
+    """AIJ matrix on ``comm`` that *uses* each rank's split CSR arrays (no copy:
+    ``MatCreateMPIAIJWithSplitArrays``, or ``MatCreateSeqAIJWithArrays`` on one rank).  The
+    arrays stay owned by the returned Mat; PETSc renumbers ``rows.off_indices`` in place."""
+    if PETSc.IntType != rows.diag_indices.dtype:
+        raise OverflowError(f"PETSc's integers are {np.dtype(PETSc.IntType)}, the rows' {rows.diag_indices.dtype}")
     n_local, n_global = rows.n_rows, rows.n_global
-    int_type = PETSc.IntType
-    if n_global > np.iinfo(int_type).max:
-        raise OverflowError(f"N = {n_global} needs a PETSc built with 64-bit indices")
-    mat = PETSc.Mat().createAIJ(
-        size=((n_local, n_global), (n_local, n_global)),
-        csr=(rows.indptr.astype(int_type), rows.indices.astype(int_type), rows.data),
-        comm=comm,
-    )
+    size = ((n_local, n_global), (n_local, n_global))
+    diag = (rows.diag_indptr, rows.diag_indices, rows.diag_data)
+    if comm.size == 1:
+        mat = PETSc.Mat().createAIJWithArrays(size, diag, comm=comm)
+    else:
+        off = (rows.off_indptr, rows.off_indices, rows.off_data)
+        mat = PETSc.Mat().createAIJWithArrays(size, (diag, off), comm=comm)
+    rows.handed_to_petsc = True
     mat.setOption(PETSc.Mat.Option.SYMMETRIC, True)
     mat.assemble()
     start, end = mat.getOwnershipRange()
@@ -27,22 +31,29 @@ def create_matrix(rows: LocalRows, comm: MPI.Comm) -> PETSc.Mat:
     return mat
 
 
-def constant_vector(mat: PETSc.Mat) -> PETSc.Vec:
-    """The unit constant vector 1/sqrt(N), the null vector of -L (Eq. (3))."""
+def constant_vector(mat: PETSc.Mat, weights: np.ndarray | None = None) -> PETSc.Vec:
+    """The unit null vector of a connected set (Eq. (3)): 1/sqrt(N), or ``weights`` (V_a^½ of
+    the own rows, for the symmetrised matrix of per-particle volumes) normalised."""
     vec = mat.createVecRight()
-    vec.set(1.0 / np.sqrt(mat.getSize()[0]))
+    if weights is None:
+        vec.set(1.0 / np.sqrt(mat.getSize()[0]))
+    else:
+        vec.setArray(weights)
+        vec.normalize()
     return vec
 
 
-def indicator_vectors(mat: PETSc.Mat, labels: np.ndarray, n_components: int) -> list[PETSc.Vec]:
-    """Unit indicator vectors of the connected components (``labels`` of the own rows,
-    ``0 .. n_components - 1``): an orthonormal basis of the null space of -L."""
+def indicator_vectors(mat: PETSc.Mat, labels: np.ndarray, n_components: int,
+                      weights: np.ndarray | None = None) -> list[PETSc.Vec]:
+    """Unit (weighted) indicator vectors of the connected components (``labels`` of the own rows,
+    ``0 .. n_components - 1``): an orthonormal basis of the null space of -L (or of S)."""
     comm = mat.getComm().tompi4py()
-    counts = comm.allreduce(np.bincount(labels, minlength=n_components), op=MPI.SUM)
+    w = np.ones(len(labels)) if weights is None else np.asarray(weights, dtype=float)
+    norms = np.sqrt(comm.allreduce(np.bincount(labels, weights=w * w, minlength=n_components), op=MPI.SUM))
     vectors = []
     for c in range(n_components):
         vec = mat.createVecRight()
-        vec.setArray(np.where(labels == c, 1.0 / np.sqrt(counts[c]), 0.0))
+        vec.setArray(np.where(labels == c, w / norms[c], 0.0))
         vectors.append(vec)
     return vectors
 
