@@ -56,8 +56,10 @@ def test_a_case_runs_and_writes_its_results(tmp_path):
     assert r["theory"]["condition_number_exact"] == pytest.approx(r["condition_number"], rel=1e-8)
     for name in ("lambda_min", "lambda_max"):
         s = r["solver"][name]
-        assert s["converged_reason"] == "CONVERGED_TOL"
-        assert s["residual_norm"] <= s["tol"] * abs(s["value"])
+        assert s["converged_reason"] == "CONVERGED_ERROR_ESTIMATE"
+        assert s["relative_error_estimate"] <= s["tol"] == 1e-10
+        exact = r["theory"][f"{name}_exact"]
+        assert abs(s["value"] / exact - 1) <= s["tol"]  # the accuracy asked for, delivered
     assert {"petsc_version", "slepc_version", "sph_slepc_version"} <= set(r)
     assert not [f for f in os.listdir(tmp_path / "out") if ".tmp-" in f]
 
@@ -131,7 +133,7 @@ def test_non_convergence_fails_and_keeps_the_earlier_results(tmp_path):
     case = case_file(tmp_path, data)
     assert sph([str(case), "--output", "r.h5"], tmp_path).returncode == 0
     before = (tmp_path / "r.h5").read_bytes()
-    done = sph([str(case), "--output", "r.h5", "-eps_max_it", "1"], tmp_path)
+    done = sph([str(case), "--output", "r.h5", "-eps_type", "krylovschur", "-eps_max_it", "1"], tmp_path)
     assert done.returncode == 1
     assert "DIVERGED_ITS" in done.stderr and "Traceback" not in done.stderr
     assert (tmp_path / "r.h5").read_bytes() == before

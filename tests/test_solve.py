@@ -47,10 +47,14 @@ def test_periodic_lattice_matches_the_exact_spectrum(write_case, comm, dim, n, h
     # the pipeline adds the same theory beside its numbers
     assert res.theory["lambda_min_exact"] == pytest.approx(nonzero[0], rel=1e-12)
     np.testing.assert_allclose(res.eigenvalues_exact, exact)
-    for name in ("lambda_min", "lambda_max"):
+    for name, exact_value in (("lambda_min", nonzero[0]), ("lambda_max", exact[-1])):
         s = res.solves[name]
-        assert s["converged_reason"] == "CONVERGED_TOL" and s["iterations"] >= 1
-        assert s["relative_residual"] <= s["tol"] and s["tol"] == 1e-10
+        assert s["method"] == "lanczos" and s["iterations"] >= 1 and s["tol"] == 1e-10
+        assert s["converged_reason"] in ("CONVERGED_ERROR_ESTIMATE", "LIMITED_BY_ROUNDING")
+        # the error asked for is delivered, and the estimate stored beside it bounds the error
+        error = abs(s["value"] / exact_value - 1)
+        assert error <= s["tol"] and s["relative_error_estimate"] <= s["tol"]
+        assert error <= max(s["relative_error_estimate"], 1e-15)
 
 
 @pytest.mark.parametrize("dim,n,packing", [(2, 6, "hexagonal"), (3, 4, "bcc"), (3, 3, "fcc"), (2, 12, "cubic")])
@@ -142,12 +146,22 @@ def test_spectral_density_follows_the_full_spectrum(write_case, comm):
 
 def test_command_line_options_override_the_case_per_solve(write_case, comm):
     data = lattice_case(2, 12)
-    data["solve"] = {"tol": 1e-9}
+    data["solve"] = {"tol": 1e-9, "lambda_min_method": "krylovschur", "lambda_max_method": "krylovschur"}
     _, res = run(write_case, data, comm, petsc_options={"eps_tol": "1e-7", "lambda_max_eps_tol": "1e-6",
                                                          "lambda_min_eps_ncv": "20"})
-    assert res.solves["lambda_min"]["tol"] == 1e-7  # plain option: every solve
-    assert res.solves["lambda_max"]["tol"] == 1e-6  # prefixed option wins for its solve
+    assert res.solves["lambda_min"]["residual_tol"] == 1e-7  # plain option: every solve
+    assert res.solves["lambda_max"]["residual_tol"] == 1e-6  # prefixed option wins for its solve
     assert res.solves["lambda_min"]["ncv"] == 20
+    assert res.solves["lambda_min"]["tol"] == 1e-9  # the error asked for, kept beside it
+
+
+def test_an_eps_type_on_the_command_line_hands_an_end_to_slepc(write_case, comm):
+    data = lattice_case(2, 12)
+    _, res = run(write_case, data, comm, petsc_options={"lambda_max_eps_type": "krylovschur"})
+    assert res.solves["lambda_max"]["method"].startswith("krylovschur")
+    assert res.solves["lambda_min"]["method"] == "lanczos"
+    exact = theory.exact_spectrum(make_kernel("wendland-c2", 2, 2.0), load_case(write_case(data)).particles)
+    assert res.lambda_max == pytest.approx(exact[-1], rel=1e-10)
     from petsc4py import PETSc
 
     assert not PETSc.Options().hasName("lambda_max_eps_tol")  # the database is left clean
@@ -155,9 +169,12 @@ def test_command_line_options_override_the_case_per_solve(write_case, comm):
 
 def test_non_convergence_is_an_error_naming_the_reason(write_case, comm):
     data = lattice_case(2, 30)
-    data["solve"] = {"tol": 1e-14}
+    data["solve"] = {"tol": 1e-14, "lambda_min_method": "krylovschur"}
     with pytest.raises(NotConvergedError, match="DIVERGED_ITS"):
         run(write_case, data, comm, petsc_options={"eps_max_it": "1"})
+    data["solve"] = {"tol": 1e-12, "max_steps": 30}
+    with pytest.raises(NotConvergedError, match="max_steps = 30"):
+        run(write_case, data, comm)
 
 
 def test_theory_modes_are_stored_beside_the_full_spectrum(write_case, comm):
@@ -186,9 +203,11 @@ def test_preconditioned_davidson_gives_the_same_lambda_min(write_case, comm, par
     data["solve"]["lambda_min_method"] = "gd-gamg"
     case, res = run(write_case, data, comm)
     dense = np.linalg.eigvalsh(brute_force_case(case))
-    assert res.solves["lambda_min"]["method"] == "gd/precond/gamg"
-    assert res.lambda_min == pytest.approx(dense[1], rel=1e-8)
-    assert res.solves["lambda_min"]["relative_residual"] <= 1e-10
+    s = res.solves["lambda_min"]
+    assert s["method"] == "gd/precond/gamg"
+    assert res.lambda_min == pytest.approx(dense[1], rel=s["tol"])
+    assert s["relative_error_estimate"] <= s["tol"] == 1e-10
+    assert abs(res.lambda_min / dense[1] - 1) <= max(s["relative_error_estimate"], 1e-14)
 
 
 def test_auto_method_follows_the_estimated_condition_number(write_case):
@@ -199,7 +218,7 @@ def test_auto_method_follows_the_estimated_condition_number(write_case):
         return lambda_min_method(case, make_kernel("wendland-c2", dim, 2.0))[0]
 
     # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 442 at L = 100, 3 980 at L = 300
-    assert method(2, 100) == "krylovschur"
+    assert method(2, 100) == "lanczos"
     assert method(2, 300) == "gd-gamg"
-    assert method(3, 60) == "krylovschur"
+    assert method(3, 60) == "lanczos"
     assert method(2, 300, periodic=False) == "gd-gamg"

@@ -18,10 +18,10 @@ from .particles import PACKINGS, FileParticles, Lattice
 
 SPECTRUM_MODES = ("none", "full", "density")
 CONSTANT_MODES = ("deflate", "pin")
-LAMBDA_MIN_METHODS = ("auto", "krylovschur", "gd-gamg")
-#: ``lambda_min_method: auto`` takes gd-gamg above this condition number estimated by Eq. (36)
-#: (measured crossover: equal cost at κ ≈ 1 800, 2-D N = 40 000; Krylov–Schur 5× faster at
-#: κ ≈ 70, 3-D N = 64 000; gd-gamg 3× faster at κ ≈ 16 000 and > 15× at κ ≈ 44 000, N = 10⁶).
+LAMBDA_MIN_METHODS = ("auto", "lanczos", "krylovschur", "gd-gamg")
+LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
+#: ``lambda_min_method: auto`` takes gd-gamg above this condition number estimated by Eq. (36),
+#: and the Lanczos run that finds λ_max below it (see README, "Scale", for the measurements).
 GD_GAMG_ABOVE_KAPPA = 2000.0
 THEORY_MODES = ("auto", "off")
 PARTICLE_KINDS = ("lattice", "file")
@@ -57,6 +57,8 @@ class SolveSpec:
     tol: float = 1.0e-10
     constant_mode: str = "deflate"
     lambda_min_method: str = "auto"
+    lambda_max_method: str = "auto"
+    max_steps: int = 100000
     lambda_min_ncv: int = 32
     lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
@@ -201,9 +203,11 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "solve": {
         "extremes": (C.boolean, True, "λ_min (constant mode removed), λ_max and κ"),
         "spectrum": (C.choice(*SPECTRUM_MODES), "none", f"full: all N (N ≤ {FULL_SPECTRUM_MAX}); density: KPM"),
-        "tol": (C.number(1e-15, 1e-2), 1.0e-10, "SLEPc relative residual tolerance"),
+        "tol": (C.number(1e-15, 1e-2), 1.0e-10, "relative error wanted of λ_min, λ_max (and so about 2 tol of κ)"),
         "constant_mode": (C.choice(*CONSTANT_MODES), "deflate", "deflate the constant, or pin particle 0"),
         "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
+        "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos)"),
+        "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
         "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),

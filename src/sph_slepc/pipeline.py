@@ -18,7 +18,8 @@ from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
 from .petsc.components import connected_components
-from .petsc.eigen import NotConvergedError, full_spectrum, solve_extreme
+from .petsc.eigen import NotConvergedError, full_spectrum
+from .petsc.extremes import solve_extremes
 from .petsc.matrix import constant_vector, create_matrix, indicator_vectors
 from .petsc.spectrum import gershgorin_upper, kpm_density
 from .results import Results
@@ -74,17 +75,10 @@ def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, Local
     return create_matrix(rows, comm), rows
 
 
-#: PETSc options of the λ_min methods: restarted Krylov–Schur (cost grows like √κ per digit), or
-#: generalised Davidson preconditioned by algebraic multigrid (iterations independent of N).
-LAMBDA_MIN_OPTIONS = {
-    "krylovschur": {"eps_type": "krylovschur"},
-    "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
-}
-
-
 def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     """The λ_min method of the case, ``auto`` resolved from κ estimated by Eq. (36),
-    ``κ ≈ F∞ (L/(2πσ))²`` with L the longest side of the particle set."""
+    ``κ ≈ F∞ (L/(2πσ))²`` with L the longest side of the particle set: the Lanczos run that
+    finds λ_max as well below ``GD_GAMG_ABOVE_KAPPA``, gd-gamg above."""
     method = case.solve.lambda_min_method
     if method != "auto":
         return method, "as the case asks"
@@ -92,8 +86,13 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
 
     spacing = case.particles.spacing
     kappa = condition_number_eq36(kernel, float(np.max(case.particles.extent)) / spacing, spacing)
-    method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "krylovschur"
+    method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "lanczos"
     return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
+
+
+def lambda_max_method(case: Case) -> str:
+    """λ_max: the unrestarted Lanczos run unless the case asks for Krylov–Schur."""
+    return "lanczos" if case.solve.lambda_max_method == "auto" else case.solve.lambda_max_method
 
 
 def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
@@ -162,30 +161,32 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
 
     vectors = {}
     if case.solve.extremes:
-        solves = {}
         method, why = lambda_min_method(case, kernel)
-        say(f"  lambda_min by {method}: {why}")
-        with _timed(timings, "lambda_min", comm):
-            solves["lambda_min"], vectors["lambda_min"] = solve_extreme(
-                operator, "lambda_min", "smallest", case.solve.tol, deflation,
-                case_options=LAMBDA_MIN_OPTIONS[method] | {"ncv": case.solve.lambda_min_ncv},
-                user_options=petsc_options, return_vector=True,
-            )
-        with _timed(timings, "lambda_max", comm):
-            solves["lambda_max"], vectors["lambda_max"] = solve_extreme(
-                operator, "lambda_max", "largest", case.solve.tol,
-                case_options={"ncv": case.solve.lambda_max_ncv},
-                user_options=petsc_options, return_vector=True,
+        methods = {"lambda_min": method, "lambda_max": lambda_max_method(case)}
+        say(f"  lambda_min by {method}: {why}; lambda_max by {methods['lambda_max']}; "
+            f"relative error wanted {case.solve.tol:g}")
+        with _timed(timings, "extremes", comm):
+            solves, vectors = solve_extremes(
+                operator, deflation, case.solve.tol, methods,
+                {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
+                user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
             )
         results.solves = {k: v.as_dict() for k, v in solves.items()}
         results.lambda_min = solves["lambda_min"].value
         results.lambda_max = solves["lambda_max"].value
         results.condition_number = results.lambda_max / results.lambda_min
+        results.condition_number_error_estimate = (solves["lambda_min"].relative_error_estimate
+                                                   + solves["lambda_max"].relative_error_estimate)
         for k in ("lambda_min", "lambda_max"):
             s = solves[k]
-            say(f"  {k} = {s.value:.15g}  ({s.method}, {s.iterations} it, residual {s.relative_residual:.1e}, "
-                f"{timings[k]:.3f} s)")
-        say(f"  condition_number = {results.condition_number:.15g}")
+            products = f"{s.matvecs} products" if s.matvecs >= 0 else f"{s.iterations} it"
+            say(f"  {k} = {s.value:.15g} ± {s.error_estimate:.1e} ({s.method}, {products}, "
+                f"relative error estimate {s.relative_error_estimate:.1e})")
+            if s.limited_by_rounding:
+                say(f"  warning: {k}: double precision limits its relative error to about "
+                    f"{s.relative_error_estimate:.1e}, above the {case.solve.tol:g} asked for")
+        say(f"  condition_number = {results.condition_number:.15g} (relative error estimate "
+            f"{results.condition_number_error_estimate:.1e}) in {timings['extremes']:.3f} s")
 
     if case.solve.spectrum == "full":
         with _timed(timings, "spectrum", comm):

@@ -40,6 +40,7 @@ class Results:
     lambda_min: float = float("nan")
     lambda_max: float = float("nan")
     condition_number: float = float("nan")
+    condition_number_error_estimate: float = float("nan")  # relative: sum of the two ends'
     solves: dict = field(default_factory=dict)  # name -> EigenSolve.as_dict()
     eigenvalues: np.ndarray | None = None  # full spectrum, ascending
     density: dict | None = None  # {"x": ..., "density": ..., "moments": ..., ...}
@@ -82,6 +83,7 @@ def _fill(f: h5py.File, r: Results) -> None:
     a["lambda_min"] = r.lambda_min
     a["lambda_max"] = r.lambda_max
     a["condition_number"] = r.condition_number
+    a["condition_number_error_estimate"] = r.condition_number_error_estimate
     a["n_particles"] = r.n_particles
     a["dim"] = r.dim
     a["mpi_size"] = r.mpi_size

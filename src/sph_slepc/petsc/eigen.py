@@ -32,7 +32,7 @@ class EigenSolve:
     value: float
     method: str
     which: str
-    tol: float
+    tol: float  # the residual tolerance SLEPc was given (relative: ‖r‖/|λ|)
     max_it: int
     iterations: int
     converged_reason: str
@@ -42,6 +42,7 @@ class EigenSolve:
     ncv: int
     deflation_dim: int
     matrix_size: int
+    second_value: float = float("nan")  # the next converged eigenvalue, when SLEPc found one
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -102,7 +103,8 @@ def solve_extreme(
         room = n - len(deflation)
         if room < 1:
             raise NotConvergedError(f"{name}: no eigenvalue left once {len(deflation)} null vectors are removed")
-        eps.setDimensions(nev=1, ncv=min(room, max(16, int(defaults.pop("ncv", 16)))))
+        nev = min(room, int(defaults.pop("nev", 1)))
+        eps.setDimensions(nev=nev, ncv=min(room, max(16, 2 * nev, int(defaults.pop("ncv", 16)))))
         if deflation:
             eps.setDeflationSpace(list(deflation))
         eps.setOptionsPrefix(prefix)
@@ -127,6 +129,11 @@ def solve_extreme(
         residual.axpy(-value, x)
         res_norm = residual.norm()
         residual.destroy()
+        second = float("nan")
+        for k in range(1, n_conv):  # the nearest other converged eigenvalue gives a gap
+            other = complex(eps.getEigenvalue(k)).real
+            if abs(other - value) > res_norm and (np.isnan(second) or abs(other - value) < abs(second - value)):
+                second = other
         ncv = eps.getDimensions()[1]
         st = eps.getST()
         method = f"{eps.getType()}/{st.getType()}"
@@ -147,6 +154,7 @@ def solve_extreme(
             ncv=int(ncv),
             deflation_dim=len(deflation),
             matrix_size=int(n),
+            second_value=second,
         )
         if return_vector:
             return solve, x

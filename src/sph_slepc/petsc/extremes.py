@@ -1,0 +1,155 @@
+"""λ_min and λ_max of -L to the relative error the user names, each by the method that is
+cheapest where it is used, with an error estimate stored beside each value.
+
+* ``lanczos`` (``petsc/lanczos.py``): one unrestarted Lanczos run for every end that uses it,
+  stopped on the error estimate of its Ritz values: the fewest matrix-vector products for the
+  plateau at the top of a lattice's spectrum, and for both ends when κ is moderate.
+* ``krylovschur``, ``gd-gamg`` (``petsc/eigen.py``): SLEPc, stopped on the relative residual
+  τ = sqrt(tol)/2 (the eigenvalue error of a symmetric matrix is about ‖r‖²/gap, and the gap at
+  the bottom is about λ_min), then the error is estimated as ``min(‖r‖, ‖r‖²/gap)`` with the gap
+  to the nearest other converged or Ritz value; if that is above ``tol`` the solve is repeated
+  once with τ lowered to match.  gd-gamg (generalised Davidson with an algebraic-multigrid
+  preconditioner) has iteration counts that do not grow with N: it is the λ_min method for
+  large κ.
+
+A command-line ``-eps_type`` (plain, or prefixed ``-lambda_min_``/``-lambda_max_``) hands an
+end to SLEPc whatever the case file says; every other ``-eps_*``/``-st_*``/... option reaches
+the SLEPc solves only.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from petsc4py import PETSc
+
+from .eigen import NotConvergedError, solve_extreme
+from .lanczos import LanczosError, lanczos_extremes
+
+#: PETSc options of the SLEPc λ_min methods.
+SLEPC_OPTIONS = {
+    "krylovschur": {"eps_type": "krylovschur"},
+    "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
+}
+WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
+
+
+@dataclass
+class Extreme:
+    """One extreme eigenvalue, how it was found and how accurate it is."""
+
+    name: str
+    value: float
+    method: str
+    which: str
+    tol: float  # the relative error asked for
+    error_estimate: float
+    relative_error_estimate: float
+    limited_by_rounding: bool
+    iterations: int  # Lanczos steps, or SLEPc's outer iterations
+    matvecs: int  # matrix-vector products (-1: not counted by SLEPc)
+    max_it: int
+    converged_reason: str
+    n_converged: int
+    residual_norm: float  # ‖A x − λ x‖, unit x (Lanczos without vectors: its estimate β_j|s_j|)
+    relative_residual: float
+    residual_tol: float  # SLEPc's relative residual tolerance (nan for Lanczos)
+    gap: float  # distance to the nearest other eigenvalue estimate used for the error estimate
+    ncv: int
+    deflation_dim: int
+    matrix_size: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def _user_picks_slepc(name: str, user: dict) -> bool:
+    return "eps_type" in user or f"{name}_eps_type" in user
+
+
+def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
+                   user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000):
+    """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
+    ``krylovschur`` or ``gd-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
+    NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached."""
+    user = dict(user_options or {})
+    methods = {name: ("krylovschur" if m == "lanczos" and _user_picks_slepc(name, user) else m)
+               for name, m in methods.items()}
+    out, vecs = {}, {}
+    lanczos_ends = tuple(WHICH[name] for name in ("lambda_min", "lambda_max") if methods[name] == "lanczos")
+    ritz_gap = {}
+    if lanczos_ends:
+        try:
+            run, lanczos_vectors = lanczos_extremes(mat, null_space, tol, lanczos_ends, max_steps=max_steps,
+                                                    vectors=vectors)
+        except LanczosError as exc:
+            raise NotConvergedError(str(exc)) from None
+        for name, end in run.ends.items():
+            residual = end.residual
+            if name in lanczos_vectors:  # the true residual of the Ritz vector
+                residual = _residual(mat, lanczos_vectors[name], end.value)
+            out[name] = Extreme(
+                name=name, value=end.value, method="lanczos", which=WHICH[name], tol=tol,
+                error_estimate=end.error_estimate, relative_error_estimate=end.relative_error_estimate,
+                limited_by_rounding=end.limited_by_rounding, iterations=end.steps, matvecs=run.steps,
+                max_it=max_steps, converged_reason="LIMITED_BY_ROUNDING" if end.limited_by_rounding
+                else "CONVERGED_ERROR_ESTIMATE", n_converged=1, residual_norm=residual,
+                relative_residual=residual / abs(end.value) if end.value else math.inf,
+                residual_tol=math.nan, gap=end.gap, ncv=run.steps, deflation_dim=len(null_space),
+                matrix_size=mat.getSize()[0],
+            )
+            ritz_gap[name] = end.gap
+        vecs.update(lanczos_vectors)
+    for name in ("lambda_min", "lambda_max"):
+        if methods[name] == "lanczos":
+            continue
+        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], user)
+        if vectors:
+            vecs[name] = vector
+        else:
+            vector.destroy()
+    return out, vecs
+
+
+def _residual(mat, x, value) -> float:
+    r = x.duplicate()
+    mat.mult(x, r)
+    r.axpy(-value, x)
+    norm = r.norm()
+    r.destroy()
+    return float(norm)
+
+
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, user):
+    """One SLEPc solve to the relative error ``tol``: residual tolerance sqrt(tol)/2, error
+    estimate min(‖r‖, ‖r‖²/gap); one repeat with a tighter residual when the estimate misses."""
+    residual_tol = max(math.sqrt(tol) / 2.0, 1e-15)
+    options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
+    options["ncv"] = ncv
+    deflation = null_space if name == "lambda_min" else []
+    for attempt in range(2):
+        solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
+                                 case_options={**options, "nev": 2}, user_options=user, return_vector=True)
+        rho = solve.residual_norm
+        gap = abs(solve.second_value - solve.value) if np.isfinite(solve.second_value) else math.inf
+        if not np.isfinite(gap):
+            # no second value: the rigorous bound |λ − θ| ≤ ‖r‖ only
+            estimate = rho
+        else:
+            estimate = min(rho, rho * rho / gap)
+        estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
+        if estimate <= tol * abs(solve.value) or attempt == 1 or f"{name}_eps_tol" in user or "eps_tol" in user:
+            break
+        residual_tol = max(residual_tol * math.sqrt(tol * abs(solve.value) / estimate) / 2.0, 1e-15)
+        x.destroy()
+    relative = estimate / abs(solve.value) if solve.value else math.inf
+    extreme = Extreme(
+        name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,
+        error_estimate=float(estimate), relative_error_estimate=float(relative),
+        limited_by_rounding=False, iterations=solve.iterations, matvecs=-1, max_it=solve.max_it,
+        converged_reason=solve.converged_reason, n_converged=solve.n_converged,
+        residual_norm=rho, relative_residual=solve.relative_residual, residual_tol=solve.tol,
+        gap=float(gap), ncv=solve.ncv, deflation_dim=solve.deflation_dim, matrix_size=solve.matrix_size,
+    )
+    return extreme, x
