@@ -1,0 +1,74 @@
+"""Particle sets (plain NumPy/SciPy, no PETSc or MPI).
+
+A particle set is addressed by *global index* ``0 .. N-1``; every set answers for any index
+range, so a rank can generate (or read) its own particles and the halo around them.
+
+The interface every kind of set offers (``Lattice``, ``FileParticles``, ``TaylorGreenParticles``,
+``ShiftedParticles``):
+
+===============================================  ==========================================================
+``dim``                                          space dimension d
+``n_particles``                                  N
+``spacing``                                      δr (the smoothing length is h = (h/δr) δr)
+``periodic``                                     True when the set lives in a periodic box
+``box``                                          the periodic box's side lengths (origin 0), or None
+``extent``                                       side lengths: the box, or the bounding box of the points
+``is_perfect_periodic_lattice``                  True when the exact lattice theory (Eq. (20)) applies
+``positions(indices) -> (len, d) array``         positions of these global indices (inside the box)
+``volumes(indices) -> (len,) array``             the particle volumes V_b of these global indices
+``uniform_volume -> float | None``               the volume all particles share (δr^d for uniform
+                                                 volumes), None when they differ
+``volume -> float``                              ``uniform_volume``, kept for the constant-volume assembly;
+                                                 raises ``NonUniformVolumeError`` (a ValueError) when the
+                                                 volumes differ
+``neighbour_candidates(start, end, radius)``     sorted global indices of every particle that may lie within
+                                                 ``radius`` (minimum image) of a particle in [start, end),
+                                                 those included (a superset: the assembly filters)
+===============================================  ==========================================================
+
+Sets held whole on every rank (files, generated sets) also have ``source_index`` (the index of
+each particle in the file, or its starting lattice site) and ``summary`` (one line on how the
+set was made, for the pipeline to print).
+
+Rooms: ``lattice`` (Bravais lattices and jitter), ``readers`` (files: PySPH HDF5/npz, meshio
+formats, CSV), ``generators`` (Taylor–Green advection, Fickian shifting), ``base`` (what they
+share).  ``from sph_slepc.particles import X`` works for every public name.
+"""
+from .base import (
+    NonUniformVolumeError,
+    ParticleFileError,
+    PointSet,
+    box_candidates,
+    coincident_pair,
+    indexed_random,
+    morton_order,
+    outside_box,
+    ownership_range,
+    periodic_difference,
+    uniform_ball,
+    wrap_into_box,
+)
+from .lattice import PACKINGS, Lattice
+from .readers import (
+    DENSITY_FIELDS,
+    FILE_FORMATS,
+    MASS_FIELDS,
+    OUTSIDE_BOX,
+    FileParticles,
+    RawParticles,
+    detect_format,
+    read_csv,
+    read_meshio,
+    read_pysph_hdf5,
+    read_pysph_npz,
+    read_raw,
+)
+
+__all__ = [
+    "DENSITY_FIELDS", "FILE_FORMATS", "MASS_FIELDS", "OUTSIDE_BOX", "PACKINGS",
+    "FileParticles", "Lattice", "NonUniformVolumeError", "ParticleFileError", "PointSet",
+    "RawParticles", "box_candidates", "coincident_pair", "detect_format", "indexed_random",
+    "morton_order", "outside_box", "ownership_range", "periodic_difference", "read_csv",
+    "read_meshio", "read_pysph_hdf5", "read_pysph_npz", "read_raw", "uniform_ball",
+    "wrap_into_box",
+]

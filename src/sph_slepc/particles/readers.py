@@ -1,0 +1,442 @@
+"""Particle sets read from files (plain NumPy/h5py/meshio, no MPI): every rank reads the whole
+file and serves its index range.
+
+Formats (``format: auto`` finds it from the file's first bytes and name):
+
+* **PySPH HDF5** (``.hdf5``, ``.h5``: an HDF5 file with a group ``particles/<array>/arrays``), as
+  ``pysph.solver.utils.dump`` writes it: one dataset per property (``x``, ``y``, ``z``, ``m``,
+  ``rho``, ``h``, ...; a property whose attribute ``stored`` is false is an empty placeholder),
+  ``solver_data`` attributes ``t``, ``dt``, ``count``.
+* **PySPH npz** (``.npz`` with a ``version`` entry): version 2 holds, pickled, ``particles`` =
+  ``{array: {"arrays": {prop: data}, "properties": ..., "constants": ...}}`` and
+  ``solver_data``; version 1 ``arrays`` = ``{array: {prop: data}}``.  Being pickles, they are
+  loaded with ``allow_pickle``: read only files you trust (as PySPH's own ``load`` does).
+* **CSV** (``.csv``): a header line naming the columns, then one row per particle; the separator
+  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped.
+  Positions are the columns ``x``, ``y``, ``z`` (also ``Pos.x``, ``Points:0``, …, case and units
+  in brackets ignored); every other numeric column is a field.
+* **anything meshio reads** (``.vtu``, ``.vtk`` (DualSPHysics PartVTK), ``.xdmf``, ...): the
+  points' first ``dim`` coordinates, point-data arrays as fields.
+
+With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).
+
+Volumes (``volumes``): ``uniform`` (V = δr^d), ``m/rho`` (V_b = m_b/ρ_b, the mass field ``m`` or
+``mass`` over the density field ``rho``, ``rhop`` or ``density``), ``A/B`` (the field A over the
+field B), or the name of a field holding the volumes.  Field names match exactly, else ignoring case.
+
+Checks, each a one-line ``ParticleFileError``: no positions, NaN/inf coordinates, coincident
+particles (exactly equal positions, after wrapping), a missing volume field or one with
+non-finite, zero or negative values.  In a periodic box (origin 0, sides ``box``) particles
+outside [0, L) are wrapped into it by default and counted (``n_wrapped``, in ``summary``), or,
+with ``outside_box: error``, refused.
+
+The global order is the file's particles sorted along a Morton curve, so that a rank's index
+range is a compact region; ``source_index[i]`` is the file's index of particle i.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import zipfile
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .base import (
+    ParticleFileError,
+    PointSet,
+    coincident_pair,
+    morton_order,
+    outside_box,
+    wrap_into_box,
+)
+
+FILE_FORMATS = ("auto", "pysph", "meshio", "csv")
+OUTSIDE_BOX = ("wrap", "error")
+MASS_FIELDS = ("m", "mass")
+DENSITY_FIELDS = ("rho", "rhop", "density")
+_HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
+@dataclass
+class RawParticles:
+    """What a reader found: coordinates (N × k), named per-particle fields, and a description."""
+
+    points: np.ndarray
+    fields: dict
+    format: str
+    time: float | None = None
+    array: str | None = None
+
+
+# -- the readers ------------------------------------------------------------------------------
+
+
+def _text(value) -> str:
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+def _choose_array(path: str, names: list, wanted: str | None) -> str:
+    if not names:
+        raise ParticleFileError(f"{path}: PySPH file without particle arrays")
+    if wanted is not None:
+        if wanted not in names:
+            raise ParticleFileError(
+                f"{path}: no particle array {wanted!r} (the file has {', '.join(sorted(names))})", key="array"
+            )
+        return wanted
+    if len(names) == 1:
+        return names[0]
+    if "fluid" in names:
+        return "fluid"
+    raise ParticleFileError(
+        f"{path}: several particle arrays ({', '.join(sorted(names))}) and none is 'fluid': choose one with particles.array",
+        key="array",
+    )
+
+
+def _pysph_points(path: str, props: dict, dim: int, fmt: str, time, array: str) -> RawParticles:
+    """Coordinates x, y, z of a PySPH property dict (1-D numeric arrays of one length)."""
+    props = {k: np.asarray(v) for k, v in props.items() if np.ndim(v) == 1 and len(v)}
+    names = ("x", "y", "z")[:dim]
+    missing = [c for c in names if c not in props]
+    if missing:
+        raise ParticleFileError(f"{path}: particle array {array!r} has no stored {', '.join(missing)} (no positions)")
+    lengths = {len(props[c]) for c in names}
+    if len(lengths) != 1:
+        raise ParticleFileError(f"{path}: particle array {array!r}: coordinates of different lengths")
+    n = lengths.pop()
+    fields = {k: v.astype(float) for k, v in props.items() if len(v) == n and np.issubdtype(v.dtype, np.number)}
+    points = np.stack([fields[c] for c in names], axis=1)
+    return RawParticles(points, fields, fmt, time, array)
+
+
+def read_pysph_hdf5(path: str, dim: int, array: str | None = None) -> RawParticles:
+    """A PySPH ``.hdf5`` output file (``particles/<array>/arrays/<prop>``, ``solver_data``)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if "particles" not in f:
+                raise ParticleFileError(f"{path}: an HDF5 file without a 'particles' group (not PySPH output)")
+            group = f["particles"]
+            name = _choose_array(path, [_text(k) for k in group.keys()], array)
+            if "arrays" not in group[name]:
+                raise ParticleFileError(f"{path}: particles/{name} has no 'arrays' group (not PySPH output)")
+            props = {}
+            for prop, dataset in group[name]["arrays"].items():
+                stored = dataset.attrs.get("stored", True)
+                if bool(stored) and dataset.ndim == 1:
+                    props[_text(prop)] = dataset[()]
+            time = None
+            if "solver_data" in f and "t" in f["solver_data"].attrs:
+                time = float(f["solver_data"].attrs["t"])
+    except OSError as exc:
+        raise ParticleFileError(f"{path}: cannot read it as HDF5 ({exc})") from None
+    return _pysph_points(path, props, dim, "PySPH HDF5", time, name)
+
+
+def _unpickled(value):
+    value = value.item() if isinstance(value, np.ndarray) and value.dtype == object else value
+    if isinstance(value, dict):
+        return {_text(k): _unpickled(v) for k, v in value.items()}
+    return value
+
+
+def read_pysph_npz(path: str, dim: int, array: str | None = None) -> RawParticles:
+    """A PySPH ``.npz`` output file, version 1 or 2 (pickled dictionaries: trusted files only)."""
+    try:
+        with np.load(path, allow_pickle=True, encoding="bytes") as data:
+            if "version" not in data.files:
+                raise ParticleFileError(f"{path}: an npz file without 'version' (not PySPH output)")
+            version = int(data["version"])
+            solver = _unpickled(data["solver_data"]) if "solver_data" in data.files else {}
+            if version == 1:
+                arrays = _unpickled(data["arrays"])
+                per_array = {k: v for k, v in arrays.items()}
+            elif version == 2:
+                particles = _unpickled(data["particles"])
+                per_array = {k: v.get("arrays", {}) for k, v in particles.items()}
+            else:
+                raise ParticleFileError(f"{path}: PySPH npz version {version} is not known (1 or 2)")
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        if isinstance(exc, ParticleFileError):
+            raise
+        raise ParticleFileError(f"{path}: cannot read it as npz ({exc})") from None
+    name = _choose_array(path, list(per_array), array)
+    time = solver.get("t") if isinstance(solver, dict) else None
+    return _pysph_points(path, per_array[name], dim, "PySPH npz", None if time is None else float(time), name)
+
+
+_POSITION_NAMES = (
+    ("x", "pos.x", "pos_x", "posx", "points:0", "points_0", "coords:0", "position:0", "position_x"),
+    ("y", "pos.y", "pos_y", "posy", "points:1", "points_1", "coords:1", "position:1", "position_y"),
+    ("z", "pos.z", "pos_z", "posz", "points:2", "points_2", "coords:2", "position:2", "position_z"),
+)
+
+
+def _column_key(name: str) -> str:
+    """A header name without quotes, units in brackets, blanks and case."""
+    name = name.strip().strip('"').strip("'")
+    name = re.sub(r"\s*[\[(].*?[\])]\s*$", "", name)
+    return name.strip().lower()
+
+
+def read_csv(path: str, dim: int) -> RawParticles:
+    """A CSV file with a header line naming the columns."""
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            lines = fh.read().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParticleFileError(f"{path}: cannot read it as text ({exc})") from None
+    body = [(k, line) for k, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+    if not body:
+        raise ParticleFileError(f"{path}: an empty CSV file (no header, no positions)")
+    header = body[0][1]
+    sep = next((s for s in (";", ",", "\t") if s in header), None)
+    names = [n for n in (header.split(sep) if sep else header.split())]
+    keys = [_column_key(n) for n in names]
+    columns = {}
+    for axis in range(dim):
+        found = [j for j, k in enumerate(keys) if k in _POSITION_NAMES[axis]]
+        if not found:
+            raise ParticleFileError(
+                f"{path}: no column for coordinate {'xyz'[axis]} in the header (columns: {', '.join(n.strip() for n in names)})"
+            )
+        columns[axis] = found[0]
+    rows = body[1:]
+    if not rows:
+        raise ParticleFileError(f"{path}: a CSV header without rows (no positions)")
+    table = np.full((len(rows), len(names)), np.nan)
+    for i, (k, line) in enumerate(rows):
+        cells = line.split(sep) if sep else line.split()
+        if len(cells) != len(names):
+            raise ParticleFileError(f"{path}: line {k + 1} has {len(cells)} values, the header {len(names)}")
+        for j, cell in enumerate(cells):
+            try:
+                table[i, j] = float(cell)
+            except ValueError:
+                if j in columns.values():
+                    raise ParticleFileError(f"{path}: line {k + 1}: coordinate {cell.strip()!r} is not a number") from None
+    points = table[:, [columns[a] for a in range(dim)]]
+    fields = {names[j].strip().strip('"'): table[:, j] for j in range(len(names)) if not np.all(np.isnan(table[:, j]))}
+    return RawParticles(points, fields, "CSV")
+
+
+def read_meshio(path: str, dim: int) -> RawParticles:
+    """Any point file meshio reads; point-data arrays are the fields."""
+    import meshio
+
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            mesh = meshio.read(path)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, or prints and exits
+        why = " ".join(said.getvalue().split()) or str(exc) or type(exc).__name__
+        raise ParticleFileError(f"{path}: meshio cannot read it ({why})") from None
+    points = np.asarray(mesh.points, dtype=float)
+    if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: needs at least one point with {dim} coordinates (no positions)")
+    fields = {}
+    for name, value in mesh.point_data.items():
+        value = np.asarray(value)
+        if value.ndim == 2 and value.shape[1] == 1:
+            value = value[:, 0]
+        if value.ndim == 1 and len(value) == len(points) and np.issubdtype(value.dtype, np.number):
+            fields[name] = value.astype(float)
+    return RawParticles(points[:, :dim], fields, f"meshio ({os.path.splitext(path)[1] or 'no extension'})")
+
+
+def detect_format(path: str) -> str:
+    """``pysph-hdf5``, ``pysph-npz``, ``csv`` or ``meshio``, from the first bytes and the name."""
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+    ext = os.path.splitext(path)[1].lower()
+    if head == _HDF5_MAGIC:
+        import h5py
+
+        try:
+            with h5py.File(path, "r") as f:
+                if "particles" in f and isinstance(f["particles"], h5py.Group):
+                    return "pysph-hdf5"
+        except OSError:
+            pass
+        return "meshio"
+    if head[:4] == _ZIP_MAGIC and ext == ".npz":
+        return "pysph-npz"
+    if ext in (".csv", ".txt"):
+        return "csv"
+    return "meshio"
+
+
+def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None = None) -> RawParticles:
+    if not os.path.isfile(path):
+        raise ParticleFileError(f"{path}: no such file")
+    fmt = detect_format(path)
+    if file_format == "pysph":
+        if fmt not in ("pysph-hdf5", "pysph-npz"):
+            fmt = "pysph-npz" if path.lower().endswith(".npz") else "pysph-hdf5"
+    elif file_format in ("csv", "meshio"):
+        fmt = file_format
+    if array is not None and not fmt.startswith("pysph"):
+        raise ParticleFileError(f"{path}: particles.array applies to PySPH files only (this one is read as {fmt})", key="array")
+    if fmt == "pysph-hdf5":
+        return read_pysph_hdf5(path, dim, array)
+    if fmt == "pysph-npz":
+        return read_pysph_npz(path, dim, array)
+    if fmt == "csv":
+        return read_csv(path, dim)
+    return read_meshio(path, dim)
+
+
+# -- from what was read to a checked particle set --------------------------------------------
+
+
+def _field(path: str, fields: dict, name: str, aliases=()) -> tuple[str, np.ndarray]:
+    for candidate in (name, *aliases):
+        if candidate in fields:
+            return candidate, fields[candidate]
+    lower = {k.lower(): k for k in fields}
+    for candidate in (name, *aliases):
+        if candidate.lower() in lower:
+            key = lower[candidate.lower()]
+            return key, fields[key]
+    wanted = " or ".join(dict.fromkeys((name, *aliases)))
+    raise ParticleFileError(
+        f"{path}: no field {wanted} for the volumes (fields: {', '.join(sorted(fields)) or 'none'})", key="volumes"
+    )
+
+
+def volumes_from_fields(path: str, fields: dict, how: str) -> tuple[np.ndarray | None, str]:
+    """(V_b in file order or None for uniform, a description) for ``volumes: how``."""
+    if how == "uniform":
+        return None, "uniform δr^d"
+    if "/" in how:
+        top, bottom = (s.strip() for s in how.split("/", 1))
+        if (top, bottom) == ("m", "rho"):
+            (mname, m), (rname, rho) = _field(path, fields, "m", MASS_FIELDS[1:]), _field(path, fields, "rho", DENSITY_FIELDS[1:])
+        else:
+            (mname, m), (rname, rho) = _field(path, fields, top), _field(path, fields, bottom)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = m / rho
+        what = f"{mname}/{rname}"
+    else:
+        name, v = _field(path, fields, how)
+        what = name
+    bad = ~np.isfinite(v) | (v <= 0.0)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ParticleFileError(
+            f"{path}: volumes {what}: {int(bad.sum())} not finite and positive (the first: particle {k}, {v[k]!r})",
+            key="volumes",
+        )
+    return np.asarray(v, dtype=float), what
+
+
+def check_points(path: str, x: np.ndarray, box, outside: str = "wrap") -> tuple[np.ndarray, int]:
+    """(positions, number wrapped into the box) after the checks of the module docstring."""
+    finite = np.all(np.isfinite(x), axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        raise ParticleFileError(f"{path}: {int((~finite).sum())} particles with coordinates that are not finite numbers (the first: particle {k})")
+    n_wrapped = 0
+    if box is not None:
+        out = outside_box(x, box)
+        n_wrapped = int(out.sum())
+        if n_wrapped and outside == "error":
+            k = int(np.argmax(out))
+            raise ParticleFileError(
+                f"{path}: {n_wrapped} particles outside the periodic box [0, L) (the first: particle {k} at "
+                f"{np.array2string(x[k], precision=6)}; outside_box: wrap puts them in)", key="box",
+            )
+        x = wrap_into_box(x, box)
+    pair = coincident_pair(x)
+    if pair is not None:
+        a, b = pair
+        raise ParticleFileError(
+            f"{path}: particles {a} and {b} are at the same position {np.array2string(x[a], precision=6)}"
+        )
+    return x, n_wrapped
+
+
+@dataclass(frozen=True)
+class FileParticles(PointSet):
+    """Particles read from a file (see the module docstring): ``FileParticles(path, dim,
+    spacing, box_lengths=None, volumes="uniform", array=None, file_format="auto",
+    outside_box="wrap")``.  ``spacing`` is δr (the smoothing length is h = (h/δr) δr); ``box``
+    (side lengths, origin at 0) makes the set periodic."""
+
+    path: str
+    dim: int
+    spacing: float
+    box_lengths: tuple | None = None
+    volume_source: str = "uniform"
+    array: str | None = None
+    file_format: str = "auto"
+    outside: str = "wrap"
+
+    @cached_property
+    def _read(self):
+        raw = read_raw(self.path, self.dim, self.file_format, self.array)
+        x = np.ascontiguousarray(raw.points[:, : self.dim], dtype=float)
+        box = self.box
+        x, n_wrapped = check_points(self.path, x, box, self.outside)
+        v, what = volumes_from_fields(self.path, raw.fields, self.volume_source)
+        if box is not None:
+            lower, extent = np.zeros(self.dim), box
+        else:
+            lower, extent = x.min(0), np.maximum(np.ptp(x, axis=0), 1e-300)
+        order = morton_order(x, lower, extent)
+        info = {"raw": raw, "n_wrapped": n_wrapped, "volumes": what}
+        return x[order], None if v is None else v[order], order, info
+
+    def _points(self):
+        x, v, _, _ = self._read
+        return x, v
+
+    @property
+    def _uniform_by_construction(self) -> bool:
+        return self.volume_source == "uniform"
+
+    def check(self) -> None:
+        """Read the file now (raises ParticleFileError)."""
+        self._read
+
+    @property
+    def box(self) -> np.ndarray | None:
+        return None if self.box_lengths is None else np.asarray(self.box_lengths, float)
+
+    @property
+    def source_index(self) -> np.ndarray:
+        """The file's index of each particle, in global order."""
+        return self._read[2]
+
+    @property
+    def n_wrapped(self) -> int:
+        """How many particles were outside the periodic box and wrapped into it."""
+        return self._read[3]["n_wrapped"]
+
+    @property
+    def time(self) -> float | None:
+        """The simulation time stored in the file (PySPH ``solver_data`` ``t``), if any."""
+        return self._read[3]["raw"].time
+
+    @property
+    def summary(self) -> str:
+        """One line on what was read, for the pipeline to print."""
+        x, v, _, info = self._read
+        raw = info["raw"]
+        parts = [f"{len(x)} particles from {os.path.basename(self.path)} ({raw.format}"
+                 + (f", array {raw.array}" if raw.array else "")
+                 + (f", t = {raw.time:g}" if raw.time is not None else "") + ")"]
+        if v is None:
+            parts.append(f"volumes δr^{self.dim} = {self.spacing ** self.dim:g}")
+        else:
+            parts.append(f"volumes {info['volumes']} in [{v.min():.6g}, {v.max():.6g}], mean δr^d × {v.mean() / self.spacing ** self.dim:.6f}")
+        if info["n_wrapped"]:
+            parts.append(f"{info['n_wrapped']} wrapped into the periodic box")
+        return "; ".join(parts)
