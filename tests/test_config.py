@@ -47,7 +47,7 @@ def test_readme_documents_every_key():
     text = open(README).read()
     for section, keys in SCHEMA.items():
         # "particles/lattice" documents particles.*, "solve/density" solve.density.*
-        prefix = {"particles/lattice": "particles", "particles/file": "particles"}.get(section, section)
+        prefix = "particles" if section.startswith("particles/") else section
         for key, (check, _, _) in keys.items():
             if check is not dict:
                 name = ".".join(filter(None, [prefix.replace("/", "."), key]))

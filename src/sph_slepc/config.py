@@ -14,7 +14,15 @@ from dataclasses import dataclass, field
 import yaml
 
 from .kernels import KERNEL_NAMES
-from .particles import PACKINGS, FileParticles, Lattice
+from .particles import (
+    FILE_FORMATS,
+    OUTSIDE_BOX,
+    PACKINGS,
+    FileParticles,
+    Lattice,
+    ShiftedParticles,
+    TaylorGreenParticles,
+)
 
 SPECTRUM_MODES = ("none", "full", "density")
 CONSTANT_MODES = ("deflate", "pin")
@@ -24,7 +32,7 @@ LAMBDA_MIN_METHODS = ("auto", "krylovschur", "gd-gamg")
 #: κ ≈ 70, 3-D N = 64 000; gd-gamg 3× faster at κ ≈ 16 000 and > 15× at κ ≈ 44 000, N = 10⁶).
 GD_GAMG_ABOVE_KAPPA = 2000.0
 THEORY_MODES = ("auto", "off")
-PARTICLE_KINDS = ("lattice", "file")
+PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")
 
 #: Largest N for which ``spectrum: full`` is allowed (dense LAPACK: 8 N² bytes, O(N³) time).
 FULL_SPECTRUM_MAX = 12000
@@ -74,7 +82,7 @@ class Case:
     path: str
     text: str
     name: str
-    particles: Lattice | FileParticles
+    particles: Lattice | FileParticles | TaylorGreenParticles | ShiftedParticles
     kernel: KernelSpec
     solve: SolveSpec
     theory: str
@@ -175,7 +183,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "output": (dict, {}, "what to write"),
     },
     "particles": {
-        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, "lattice, or file (read by meshio)"),
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, "lattice, file, taylor-green or shifted"),
     },
     "particles/lattice": {
         "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
@@ -189,10 +197,36 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     },
     "particles/file": {
         "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
-        "path": (C.string, REQUIRED, "any point file meshio reads; relative to the case file"),
+        "path": (C.string, REQUIRED, "PySPH .hdf5/.npz, CSV with a header, or any point file meshio reads; relative to the case file"),
         "dim": (C.integer(1, 3), REQUIRED, "use the first d coordinates"),
-        "spacing": (C.number(0, lo_open=True), REQUIRED, "δr; particle volume V = δr^d"),
+        "spacing": (C.number(0, lo_open=True), REQUIRED, "δr (h = (h/δr) δr); uniform volume V = δr^d"),
         "box": (C.lengths, None, "periodic box side lengths (origin 0); absent: free surface"),
+        "volumes": (C.string, "uniform", "uniform (δr^d), m/rho (the file's mass over density), A/B (field A over field B), or a field of volumes"),
+        "array": (C.string, None, "PySPH particle array; default: the only one, else fluid"),
+        "format": (C.choice(*FILE_FORMATS), "auto", "auto (from the file), pysph, meshio or csv"),
+        "outside_box": (C.choice(*OUTSIDE_BOX), "wrap", "particles outside the periodic box: wrap them in (and count them), or error"),
+    },
+    "particles/taylor-green": {
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
+        "dim": (C.integer(2, 2), 2, "2 (the Taylor–Green field is 2-D)"),
+        "n": (C.integer(4), REQUIRED, "n × n lattice at t = 0, box L = n δr"),
+        "spacing": (C.number(0, lo_open=True), 1.0, "δr; particle volume V = δr^2 (the flow keeps areas)"),
+        "time": (C.number(0.0, 100.0), 1.0, "time t in units of L/U"),
+        "reynolds": (C.number(0, lo_open=True), None, "Re = UL/ν of the decaying field; absent: inviscid (steady)"),
+        "steps": (C.integer(1), None, "RK4 steps; default 1000 per unit of (inviscid) time, at least 100"),
+    },
+    "particles/shifted": {
+        "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
+        "dim": (C.integer(2, 3), REQUIRED, "2 or 3"),
+        "n": (C.integer(4), REQUIRED, "cells per direction of the periodic start lattice (N = n^d)"),
+        "spacing": (C.number(0, lo_open=True), 1.0, "δr; particle volume V = δr^d"),
+        "jitter": (C.number(0.0, 0.5, hi_open=True), 0.25, "start: lattice jittered within jitter·δr"),
+        "seed": (C.integer(0), 0, "seed of the starting jitter"),
+        "iterations": (C.integer(0, 100000), 50, "shifting steps δr_a = −D ∇C_a"),
+        "coefficient": (C.number(0, 1, lo_open=True), 0.1, "A in D = A h²"),
+        "shift_kernel": (C.choice(*KERNEL_NAMES), "wendland-c2", "kernel of the concentration C"),
+        "shift_h_over_dr": (C.number(0, 5, lo_open=True), 1.3, "h/δr of the shifting kernel"),
+        "max_shift": (C.number(0, 0.5, lo_open=True), 0.2, "cap of each step's shift, in δr"),
     },
     "kernel": {
         "name": (C.choice(*KERNEL_NAMES), "wendland-c2", "the smoothing kernel"),
@@ -286,17 +320,33 @@ def load_case(path: str, output_override: str | None = None) -> Case:
             )
         except ValueError as exc:
             raise CaseError(f"{path}: particles.packing: {exc}") from None
-    else:
+    elif kind == "file":
         file_path = p["path"]
         if not os.path.isabs(file_path):
             file_path = os.path.join(os.path.dirname(os.path.abspath(path)), file_path)
         if p["box"] is not None and len(p["box"]) != p["dim"]:
             raise CaseError(f"{path}: particles.box: needs {p['dim']} lengths, one per dimension (got {len(p['box'])})")
-        particles = FileParticles(file_path, p["dim"], p["spacing"], p["box"])
+        particles = FileParticles(
+            file_path, p["dim"], p["spacing"], p["box"], volume_source=p["volumes"], array=p["array"],
+            file_format=p["format"], outside=p["outside_box"],
+        )
         if not os.path.isfile(file_path):
             raise CaseError(f"{path}: particles.path: no such file {file_path}")
+    elif kind == "taylor-green":
+        particles = TaylorGreenParticles(
+            n=p["n"], spacing=p["spacing"], time=p["time"], reynolds=p["reynolds"], steps=p["steps"],
+        )
+    else:
+        try:
+            particles = ShiftedParticles(
+                dim=p["dim"], n=p["n"], spacing=p["spacing"], jitter=p["jitter"], seed=p["seed"],
+                iterations=p["iterations"], coefficient=p["coefficient"], shift_kernel=p["shift_kernel"],
+                shift_h_over_dr=p["shift_h_over_dr"], max_shift=p["max_shift"],
+            )
+        except ValueError as exc:
+            raise CaseError(f"{path}: particles.n: {exc}") from None
 
-    if solve.spectrum == "full" and kind == "lattice" and particles.n_particles > FULL_SPECTRUM_MAX:
+    if solve.spectrum == "full" and kind != "file" and particles.n_particles > FULL_SPECTRUM_MAX:
         raise CaseError(
             f"{path}: solve.spectrum: full needs N ≤ {FULL_SPECTRUM_MAX} (N = {particles.n_particles}); use density"
         )
@@ -333,7 +383,7 @@ def check_particles(case: Case) -> None:
         try:
             case.particles.check()
         except ParticleFileError as exc:
-            raise CaseError(f"{case.path}: particles.path: {exc}") from None
+            raise CaseError(f"{case.path}: particles.{exc.key}: {exc}") from None
         n = case.particles.n_particles
         if case.solve.spectrum == "full" and n > FULL_SPECTRUM_MAX:
             raise CaseError(f"{case.path}: solve.spectrum: full needs N ≤ {FULL_SPECTRUM_MAX} (N = {n}); use density")

@@ -48,6 +48,13 @@ from .base import (
     uniform_ball,
     wrap_into_box,
 )
+from .generators import (
+    TAYLOR_GREEN_STEPS_PER_TIME,
+    ShiftedParticles,
+    TaylorGreenParticles,
+    rk4,
+    taylor_green_velocity,
+)
 from .lattice import PACKINGS, Lattice
 from .readers import (
     DENSITY_FIELDS,
@@ -70,5 +77,6 @@ __all__ = [
     "RawParticles", "box_candidates", "coincident_pair", "detect_format", "indexed_random",
     "morton_order", "outside_box", "ownership_range", "periodic_difference", "read_csv",
     "read_meshio", "read_pysph_hdf5", "read_pysph_npz", "read_raw", "uniform_ball",
-    "wrap_into_box",
+    "wrap_into_box", "ShiftedParticles", "TaylorGreenParticles", "TAYLOR_GREEN_STEPS_PER_TIME", "rk4",
+    "taylor_green_velocity",
 ]

@@ -22,7 +22,8 @@ With ``array`` the PySPH particle array is chosen (default: the only one, else `
 
 Volumes (``volumes``): ``uniform`` (V = δr^d), ``m/rho`` (V_b = m_b/ρ_b, the mass field ``m`` or
 ``mass`` over the density field ``rho``, ``rhop`` or ``density``), ``A/B`` (the field A over the
-field B), or the name of a field holding the volumes.  Field names match exactly, else ignoring case.
+field B), or the name of a field holding the volumes.  Field names match exactly, else ignoring
+case and units in brackets (``Mass [kg]`` is ``mass``).
 
 Checks, each a one-line ``ParticleFileError``: no positions, NaN/inf coordinates, coincident
 particles (exactly equal positions, after wrapping), a missing volume field or one with
@@ -300,10 +301,10 @@ def _field(path: str, fields: dict, name: str, aliases=()) -> tuple[str, np.ndar
     for candidate in (name, *aliases):
         if candidate in fields:
             return candidate, fields[candidate]
-    lower = {k.lower(): k for k in fields}
+    loose = {_column_key(k): k for k in fields}  # no case, no units in brackets
     for candidate in (name, *aliases):
-        if candidate.lower() in lower:
-            key = lower[candidate.lower()]
+        if _column_key(candidate) in loose:
+            key = loose[_column_key(candidate)]
             return key, fields[key]
     wanted = " or ".join(dict.fromkeys((name, *aliases)))
     raise ParticleFileError(

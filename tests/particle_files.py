@@ -1,0 +1,127 @@
+"""Small writers of particle files in the layouts the readers take (for the tests): PySPH's
+HDF5 and npz output, VTU/VTK/XDMF through meshio, CSV; and the dense symmetrised -L with
+per-particle volumes, the reference for the assembly."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+AXES = ("x", "y", "z")
+
+
+def pysph_properties(x: np.ndarray, fields: dict) -> dict:
+    """PySPH's property arrays of a set: x, y, z (z = 0 in 2-D, as PySPH stores it) + fields."""
+    props = {AXES[a]: np.zeros(len(x)) for a in range(3)}
+    for a in range(x.shape[1]):
+        props[AXES[a]] = np.ascontiguousarray(x[:, a], dtype=float)
+    props.update({k: np.asarray(v, dtype=float) for k, v in fields.items()})
+    return props
+
+
+def write_pysph_hdf5(path, arrays: dict, t: float = 0.0) -> None:
+    """``arrays`` = {array name: {property: data}}; the layout of PySPH's HDF5 output: a group
+    ``particles/<name>`` with ``arrays/<property>`` datasets (attributes stored, name, type,
+    default, stride; one unstored placeholder too) and ``constants``; ``solver_data`` attributes."""
+    import h5py
+
+    with h5py.File(path, "w") as f:
+        solver = f.create_group("solver_data")
+        solver.attrs["t"], solver.attrs["dt"], solver.attrs["count"] = t, 1e-3, 7
+        group = f.create_group("particles")
+        for name, props in arrays.items():
+            g = group.create_group(name)
+            g.create_group("constants").create_dataset("c0", data=np.zeros(1))
+            a = g.create_group("arrays")
+            for prop, data in props.items():
+                d = a.create_dataset(prop, data=data, compression="gzip")
+                d.attrs.update({"stored": True, "name": prop, "type": "double", "default": 0.0, "stride": 1})
+            d = a.create_dataset("au", (0,))  # a property not stored in the output
+            d.attrs.update({"stored": False, "name": "au", "type": "double", "default": 0.0, "stride": 1})
+
+
+def write_pysph_npz(path, arrays: dict, t: float = 0.0, version: int = 2) -> None:
+    """PySPH's npz output: ``version`` and pickled dictionaries (version 2: ``particles`` =
+    {name: {arrays, properties, constants}}; version 1: ``arrays`` = {name: {prop: data}})."""
+    solver = {"t": t, "dt": 1e-3, "count": 7}
+    if version == 1:
+        np.savez(path, version=1, arrays=arrays, solver_data=solver)
+        return
+    particles = {
+        name: {
+            "arrays": props,
+            "properties": {p: {"name": p, "type": "double", "default": 0.0} for p in props},
+            "constants": {},
+            "output_property_arrays": list(props),
+        }
+        for name, props in arrays.items()
+    }
+    np.savez(path, version=2, particles=particles, solver_data=solver)
+
+
+def write_meshio(path, x: np.ndarray, fields: dict, **kwargs) -> None:
+    import meshio
+
+    points = np.zeros((len(x), 3))
+    points[:, : x.shape[1]] = x
+    meshio.write_points_cells(path, points, [("vertex", np.arange(len(x))[:, None])],
+                              point_data={k: np.asarray(v, float) for k, v in fields.items()}, **kwargs)
+
+
+def write_csv(path, x: np.ndarray, fields: dict, names=AXES, sep: str = ",") -> None:
+    header = [names[a] for a in range(x.shape[1])] + list(fields)
+    cols = [x[:, a] for a in range(x.shape[1])] + [np.asarray(v, float) for v in fields.values()]
+    with open(path, "w") as fh:
+        fh.write("# written by the tests\n")
+        fh.write(sep.join(header) + "\n")
+        for row in zip(*cols):
+            fh.write(sep.join(repr(float(v)) for v in row) + "\n")
+
+
+def write_all(folder, x: np.ndarray, fields: dict) -> dict:
+    """The same set in every format: {format name: path}."""
+    paths = {
+        "pysph-hdf5": folder / "set.hdf5",
+        "pysph-npz": folder / "set.npz",
+        "pysph-npz-v1": folder / "set_v1.npz",
+        "vtu": folder / "set.vtu",
+        "vtk": folder / "set.vtk",
+        "xdmf": folder / "set.xdmf",
+        "csv": folder / "set.csv",
+    }
+    props = {"fluid": pysph_properties(x, fields)}
+    write_pysph_hdf5(paths["pysph-hdf5"], props, t=0.5)
+    write_pysph_npz(paths["pysph-npz"], props, t=0.5)
+    write_pysph_npz(paths["pysph-npz-v1"], props, t=0.5, version=1)
+    write_meshio(str(paths["vtu"]), x, fields)
+    write_meshio(str(paths["vtk"]), x, fields, binary=True)
+    write_meshio(str(paths["xdmf"]), x, fields)
+    write_csv(paths["csv"], x, fields)
+    return {k: str(v) for k, v in paths.items()}
+
+
+def dense_symmetrised(kernel, positions, volumes, box=None) -> tuple[np.ndarray, np.ndarray]:
+    """(−L = D − G diag(V), S = D − V^½ G V^½) with G_ab = −2 w'(r_ab)/r_ab summed over the
+    periodic images and D_a = Σ_b G_ab V_b: Eq. (1) without the constant-volume assumption, and
+    its symmetric similar matrix S = V^½ (−L) V^-½."""
+    x = np.asarray(positions, dtype=float)
+    V = np.asarray(volumes, dtype=float)
+    n, dim = x.shape
+    R = kernel.support_radius
+    if box is None:
+        shifts = np.zeros((1, dim))
+    else:
+        box = np.asarray(box, dtype=float)
+        reach = [int(math.ceil(R / L)) for L in box]
+        shifts = np.array(list(itertools.product(*[range(-m, m + 1) for m in reach]))) * box
+    G = np.zeros((n, n))
+    for s in shifts:
+        d = x[:, None, :] - x[None, :, :] + s
+        r = np.sqrt((d * d).sum(-1))
+        g = np.where(r < R, -2.0 * kernel.dw_over_r(r), 0.0)
+        np.fill_diagonal(g, 0.0)
+        G += g
+    D = np.diag(G @ V)
+    root = np.sqrt(V)
+    return D - G * V[None, :], D - root[:, None] * G * root[None, :]
