@@ -26,8 +26,10 @@ def test_shipped_case_at_tiny_size(path, tmp_path, comm):
     data = yaml.safe_load(open(path))
     case0 = load_case(path)  # the shipped file itself is valid
     p = data["particles"]
-    if p["kind"] == "lattice":
-        p["n"] = min(p["n"], TINY_N[p["dim"]])
+    if p["kind"] in ("lattice", "taylor-green"):
+        p["n"] = min(p["n"], TINY_N[p.get("dim", 2)])
+    elif p["kind"] == "shifted":
+        p["n"] = min(p["n"], max(TINY_N[p["dim"]], 8))  # the shifting kernel needs n > 5.2
     else:
         p["path"] = os.path.join(os.path.dirname(os.path.abspath(path)), p["path"])
     data["output"] = {**data.get("output", {}), "file": str(tmp_path / "r.h5"), "plots": False}
