@@ -1,5 +1,5 @@
 """Small writers of particle files in the layouts the readers take (for the tests): PySPH's
-HDF5 and npz output, VTU/VTK/XDMF through meshio, CSV; and the dense symmetrised -L with
+HDF5 and npz output, VTU/VTK/XDMF through meshio, legacy VTK POLYDATA, CSV; and the dense symmetrised -L with
 per-particle volumes, the reference for the assembly."""
 from __future__ import annotations
 
@@ -79,6 +79,35 @@ def write_csv(path, x: np.ndarray, fields: dict, names=AXES, sep: str = ",") -> 
             fh.write(sep.join(repr(float(v)) for v in row) + "\n")
 
 
+def write_vtk_polydata(path, x: np.ndarray, fields: dict, binary: bool = True) -> None:
+    """A legacy VTK POLYDATA point set as DualSPHysics' PartVTK writes one: float32 or float64
+    POINTS, one VERTICES cell per point, POINT_DATA as SCALARS (with a lookup table), a
+    VECTORS velocity and a FIELD array (the first field goes in the FIELD block)."""
+    n = len(x)
+    points = np.zeros((n, 3))
+    points[:, : x.shape[1]] = x
+
+    def block(values, dtype):
+        values = np.asarray(values, dtype=dtype)
+        if binary:
+            return values.astype(">" + dtype).tobytes() + b"\n"
+        return (" ".join(repr(float(v)) if dtype[0] == "f" else str(int(v)) for v in values.ravel()) + "\n").encode()
+
+    out = [b"# vtk DataFile Version 3.0\n", b"particles written by the tests\n",
+           b"BINARY\n" if binary else b"ASCII\n", b"DATASET POLYDATA\n",
+           f"POINTS {n} double\n".encode(), block(points, "f8"),
+           f"VERTICES {n} {2 * n}\n".encode(), block(np.c_[np.ones(n), np.arange(n)], "i4"),
+           f"POINT_DATA {n}\n".encode(), b"VECTORS Vel float\n", block(np.zeros((n, 3)), "f4")]
+    names = list(fields)
+    for name in names[1:]:
+        out += [f"SCALARS {name} double\n".encode(), b"LOOKUP_TABLE default\n", block(fields[name], "f8")]
+    if names:
+        out += [b"FIELD FieldData 2\n", f"{names[0]} 1 {n} double\n".encode(), block(fields[names[0]], "f8"),
+                f"Idp 1 {n} unsigned_int\n".encode(), block(np.arange(n), "u4")]
+    with open(path, "wb") as fh:
+        fh.write(b"".join(out))
+
+
 def write_all(folder, x: np.ndarray, fields: dict) -> dict:
     """The same set in every format: {format name: path}."""
     paths = {
@@ -89,6 +118,8 @@ def write_all(folder, x: np.ndarray, fields: dict) -> dict:
         "vtk": folder / "set.vtk",
         "xdmf": folder / "set.xdmf",
         "csv": folder / "set.csv",
+        "vtk-polydata-binary": folder / "poly_binary.vtk",
+        "vtk-polydata-ascii": folder / "poly_ascii.vtk",
     }
     props = {"fluid": pysph_properties(x, fields)}
     write_pysph_hdf5(paths["pysph-hdf5"], props, t=0.5)
@@ -98,6 +129,8 @@ def write_all(folder, x: np.ndarray, fields: dict) -> dict:
     write_meshio(str(paths["vtk"]), x, fields, binary=True)
     write_meshio(str(paths["xdmf"]), x, fields)
     write_csv(paths["csv"], x, fields)
+    write_vtk_polydata(paths["vtk-polydata-binary"], x, fields, binary=True)
+    write_vtk_polydata(paths["vtk-polydata-ascii"], x, fields, binary=False)
     return {k: str(v) for k, v in paths.items()}
 
 

@@ -10,8 +10,10 @@ from particle_files import (
     write_meshio,
     write_pysph_hdf5,
     write_pysph_npz,
+    write_vtk_polydata,
 )
 
+from sph_slepc import config
 from sph_slepc.config import CaseError, check_particles, load_case
 from sph_slepc.kernels import make_kernel
 from sph_slepc.particles import (
@@ -51,6 +53,8 @@ def test_format_is_found_from_the_file(files):
     assert detect_format(paths["csv"]) == "csv"
     for k in ("vtu", "vtk", "xdmf"):
         assert detect_format(paths[k]) == "meshio"
+    for k in ("vtk-polydata-binary", "vtk-polydata-ascii"):
+        assert detect_format(paths[k]) == "vtk-polydata"
 
 
 @pytest.mark.parametrize("volumes", ["uniform", "m/rho", "vol", "m / rho"])
@@ -182,6 +186,9 @@ def test_bad_files_are_one_line_errors(tmp_path):
     rho[3] = 0.0
     write_pysph_hdf5(tmp_path / "rho0.hdf5", {"fluid": pysph_properties(x, {"m": fields["m"], "rho": rho})})
     _fails(tmp_path / "rho0.hdf5", "volumes m/rho: 1 not finite", key="volumes", volume_source="m/rho")
+    write_vtk_polydata(tmp_path / "cut.vtk", x, fields)
+    (tmp_path / "cut.vtk").write_bytes((tmp_path / "cut.vtk").read_bytes()[:900])
+    _fails(tmp_path / "cut.vtk", "ends inside a data block")
     # not a file of any kind
     (tmp_path / "junk.vtu").write_text("junk")
     _fails(tmp_path / "junk.vtu", "meshio cannot read it")
@@ -204,6 +211,12 @@ def test_case_file_errors_name_the_key(tmp_path, write_case):
                                                "spacing": 1.0, "format": "csv", "outside_box": "error"}}))
     assert case.particles.file_format == "csv" and case.particles.outside == "error"
     assert case.particles.volume_source == "uniform" and case.particles.volume == 1.0
+    write_csv(tmp_path / "mr.csv", x, {"m": fields["m"], "rho": fields["rho"]})
+    case = load_case(write_case({"particles": {"kind": "file", "path": str(tmp_path / "mr.csv"), "dim": 2,
+                                               "spacing": 1.0, "volumes": "m/rho"}}))
+    if not config.PER_PARTICLE_VOLUMES_ASSEMBLED:
+        with pytest.raises(CaseError, match="particles.volumes: m/rho gives volumes from .* one volume for all"):
+            check_particles(case)
 
 
 def test_symmetrised_matrix_has_the_spectrum_of_minus_L_with_volumes(files):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
+import numpy as np
 import yaml
 
 from .kernels import KERNEL_NAMES
@@ -33,6 +34,12 @@ LAMBDA_MIN_METHODS = ("auto", "krylovschur", "gd-gamg")
 GD_GAMG_ABOVE_KAPPA = 2000.0
 THEORY_MODES = ("auto", "off")
 PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")
+
+#: False while the assembly takes one volume for every particle (``particles.volume``): a file
+#: whose volumes differ (``particles.volumes`` other than uniform) is then refused by
+#: ``check_particles`` with a one-line error.  Set True once -L is assembled with per-particle
+#: volumes (the symmetrised S = D − V^½ G V^½ from ``particles.volumes(indices)``).
+PER_PARTICLE_VOLUMES_ASSEMBLED = False
 
 #: Largest N for which ``spectrum: full`` is allowed (dense LAPACK: 8 N² bytes, O(N³) time).
 FULL_SPECTRUM_MAX = 12000
@@ -197,7 +204,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     },
     "particles/file": {
         "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
-        "path": (C.string, REQUIRED, "PySPH .hdf5/.npz, CSV with a header, or any point file meshio reads; relative to the case file"),
+        "path": (C.string, REQUIRED, "PySPH .hdf5/.npz, CSV with a header, legacy VTK POLYDATA, or any point file meshio reads; relative to the case file"),
         "dim": (C.integer(1, 3), REQUIRED, "use the first d coordinates"),
         "spacing": (C.number(0, lo_open=True), REQUIRED, "δr (h = (h/δr) δr); uniform volume V = δr^d"),
         "box": (C.lengths, None, "periodic box side lengths (origin 0); absent: free surface"),
@@ -384,6 +391,12 @@ def check_particles(case: Case) -> None:
             case.particles.check()
         except ParticleFileError as exc:
             raise CaseError(f"{case.path}: particles.{exc.key}: {exc}") from None
+        if not PER_PARTICLE_VOLUMES_ASSEMBLED and case.particles.uniform_volume is None:
+            v = case.particles.volumes(np.arange(case.particles.n_particles))
+            raise CaseError(
+                f"{case.path}: particles.volumes: {case.particles.volume_source} gives volumes from {v.min():.6g} "
+                f"to {v.max():.6g}, and this version assembles -L with one volume for all particles (use uniform)"
+            )
         n = case.particles.n_particles
         if case.solve.spectrum == "full" and n > FULL_SPECTRUM_MAX:
             raise CaseError(f"{case.path}: solve.spectrum: full needs N ≤ {FULL_SPECTRUM_MAX} (N = {n}); use density")

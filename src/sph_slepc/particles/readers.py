@@ -15,8 +15,11 @@ Formats (``format: auto`` finds it from the file's first bytes and name):
   is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped.
   Positions are the columns ``x``, ``y``, ``z`` (also ``Pos.x``, ``Points:0``, …, case and units
   in brackets ignored); every other numeric column is a field.
-* **anything meshio reads** (``.vtu``, ``.vtk`` (DualSPHysics PartVTK), ``.xdmf``, ...): the
-  points' first ``dim`` coordinates, point-data arrays as fields.
+* **anything meshio reads** (``.vtu``, ``.vtk``, ``.xdmf``, ...): the points' first ``dim``
+  coordinates, point-data arrays as fields.
+* **legacy VTK POLYDATA** (``.vtk`` with ``DATASET POLYDATA``, ASCII or BINARY, as DualSPHysics'
+  PartVTK writes its particles; meshio does not read POLYDATA): ``POINTS`` and the
+  ``POINT_DATA`` arrays (``SCALARS``, ``VECTORS``, ``FIELD``), the cells skipped.
 
 With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).
 
@@ -252,8 +255,124 @@ def read_meshio(path: str, dim: int) -> RawParticles:
     return RawParticles(points[:, :dim], fields, f"meshio ({os.path.splitext(path)[1] or 'no extension'})")
 
 
+_VTK_TYPES = {
+    "bit": None, "unsigned_char": "u1", "char": "i1", "unsigned_short": "u2", "short": "i2",
+    "unsigned_int": "u4", "int": "i4", "unsigned_long": "u8", "long": "i8", "float": "f4",
+    "double": "f8", "vtkidtype": "i4", "vtktypeint64": "i8", "vtktypeint32": "i4",
+    "vtktypeuint64": "u8", "vtktypeuint32": "u4", "vtktypefloat32": "f4", "vtktypefloat64": "f8",
+}
+
+
+def is_legacy_polydata(path: str) -> bool:
+    """A legacy VTK file (``# vtk DataFile``) whose dataset is POLYDATA (meshio reads only
+    unstructured and structured legacy grids; DualSPHysics' PartVTK writes point sets so)."""
+    with open(path, "rb") as fh:
+        head = [fh.readline(256) for _ in range(4)]
+    return head[0].startswith(b"# vtk DataFile") and head[3].strip().upper().startswith(b"DATASET POLYDATA")
+
+
+class _LegacyVtk:
+    """Sequential reader of a legacy VTK file's sections, ASCII or big-endian BINARY."""
+
+    def __init__(self, path: str):
+        self.path = path
+        with open(path, "rb") as fh:
+            self.data = fh.read()
+        self.pos = 0
+        self.line()  # "# vtk DataFile Version x.y"
+        self.line()  # title
+        mode = self.line().upper()
+        if mode not in ("ASCII", "BINARY"):
+            raise ParticleFileError(f"{path}: legacy VTK file neither ASCII nor BINARY ({mode!r})")
+        self.binary = mode == "BINARY"
+
+    def line(self) -> str:
+        while self.pos < len(self.data):
+            end = self.data.find(b"\n", self.pos)
+            end = len(self.data) if end < 0 else end
+            text = self.data[self.pos:end].decode("latin-1").strip()
+            self.pos = end + 1
+            if text:
+                return text
+        return ""
+
+    def values(self, count: int, vtk_type: str) -> np.ndarray:
+        code = _VTK_TYPES.get(vtk_type.lower())
+        if code is None:
+            raise ParticleFileError(f"{self.path}: legacy VTK data type {vtk_type!r} is not supported")
+        if self.binary:
+            size = count * int(code[1])
+            raw = self.data[self.pos:self.pos + size]
+            if len(raw) < size:
+                raise ParticleFileError(f"{self.path}: legacy VTK file ends inside a data block")
+            self.pos += size
+            return np.frombuffer(raw, dtype=">" + code, count=count).astype(float)
+        out, got = [], 0
+        while got < count:
+            line = self.line()
+            if not line:
+                raise ParticleFileError(f"{self.path}: legacy VTK file ends inside a data block")
+            words = line.split()
+            out.extend(words)
+            got += len(words)
+        try:
+            return np.array(out[:count], dtype=float)
+        except ValueError:
+            raise ParticleFileError(f"{self.path}: legacy VTK data block with words that are not numbers") from None
+
+
+def read_legacy_polydata(path: str, dim: int) -> RawParticles:
+    """Points and POINT_DATA (SCALARS, VECTORS, NORMALS, FIELD) of a legacy VTK POLYDATA file;
+    the cells (VERTICES, LINES, ...) are skipped."""
+    vtk = _LegacyVtk(path)
+    points, fields, n = None, {}, None
+    section = vtk.line()  # DATASET POLYDATA
+    while True:
+        section = vtk.line()
+        if not section:
+            break
+        words = section.split()
+        key = words[0].upper()
+        if key == "POINTS":
+            n = int(words[1])
+            points = vtk.values(3 * n, words[2]).reshape(n, 3)
+        elif key in ("VERTICES", "LINES", "POLYGONS", "TRIANGLE_STRIPS"):
+            if len(words) == 3 and vtk.data[vtk.pos:vtk.pos + 7].upper() == b"OFFSETS":  # VTK 5.x
+                n_off, n_conn = int(words[1]), int(words[2])
+                vtk.values(n_off, vtk.line().split()[1])
+                vtk.values(n_conn, vtk.line().split()[1])
+            else:
+                vtk.values(int(words[2]), "int")
+        elif key in ("POINT_DATA", "CELL_DATA"):
+            if key == "CELL_DATA":
+                break  # point data come first in the files of particle codes; stop at cells
+        elif key == "SCALARS":
+            ncomp = int(words[3]) if len(words) > 3 else 1
+            mark = vtk.pos
+            if not vtk.line().upper().startswith("LOOKUP_TABLE"):
+                vtk.pos = mark
+            value = vtk.values(ncomp * n, words[2]).reshape(n, ncomp)
+            fields[words[1]] = value[:, 0] if ncomp == 1 else value
+        elif key in ("VECTORS", "NORMALS"):
+            fields[words[1]] = vtk.values(3 * n, words[2]).reshape(n, 3)
+        elif key == "FIELD":
+            for _ in range(int(words[2])):
+                name, ncomp, ntuples, vtk_type = vtk.line().split()[:4]
+                value = vtk.values(int(ncomp) * int(ntuples), vtk_type).reshape(int(ntuples), int(ncomp))
+                fields[name] = value[:, 0] if int(ncomp) == 1 else value
+        elif key in ("METADATA", "INFORMATION", "NAME", "DATA", "COMPONENT_NAMES"):
+            continue
+        else:
+            raise ParticleFileError(f"{path}: legacy VTK section {words[0]!r} is not supported")
+    if points is None or n == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: a legacy VTK file without points (no positions)")
+    fields = {k: v for k, v in fields.items() if v.ndim == 1 and len(v) == n}
+    return RawParticles(points[:, :dim], fields, "legacy VTK POLYDATA")
+
+
 def detect_format(path: str) -> str:
-    """``pysph-hdf5``, ``pysph-npz``, ``csv`` or ``meshio``, from the first bytes and the name."""
+    """``pysph-hdf5``, ``pysph-npz``, ``csv``, ``vtk-polydata`` or ``meshio``, from the first
+    bytes and the name."""
     with open(path, "rb") as fh:
         head = fh.read(8)
     ext = os.path.splitext(path)[1].lower()
@@ -271,6 +390,8 @@ def detect_format(path: str) -> str:
         return "pysph-npz"
     if ext in (".csv", ".txt"):
         return "csv"
+    if is_legacy_polydata(path):
+        return "vtk-polydata"
     return "meshio"
 
 
@@ -281,7 +402,7 @@ def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None =
     if file_format == "pysph":
         if fmt not in ("pysph-hdf5", "pysph-npz"):
             fmt = "pysph-npz" if path.lower().endswith(".npz") else "pysph-hdf5"
-    elif file_format in ("csv", "meshio"):
+    elif file_format == "csv" or (file_format == "meshio" and fmt != "vtk-polydata"):
         fmt = file_format
     if array is not None and not fmt.startswith("pysph"):
         raise ParticleFileError(f"{path}: particles.array applies to PySPH files only (this one is read as {fmt})", key="array")
@@ -291,6 +412,8 @@ def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None =
         return read_pysph_npz(path, dim, array)
     if fmt == "csv":
         return read_csv(path, dim)
+    if fmt == "vtk-polydata":
+        return read_legacy_polydata(path, dim)
     return read_meshio(path, dim)
 
 
