@@ -1,5 +1,5 @@
 """Small writers of particle files in the layouts the readers take (for the tests): PySPH's
-HDF5 and npz output, VTU/VTK/XDMF through meshio, legacy VTK POLYDATA, CSV; and the dense symmetrised -L with
+HDF5 and npz output, VTU/VTK/XDMF through meshio, legacy VTK POLYDATA, VTP, CSV; and the dense symmetrised -L with
 per-particle volumes, the reference for the assembly."""
 from __future__ import annotations
 
@@ -108,6 +108,37 @@ def write_vtk_polydata(path, x: np.ndarray, fields: dict, binary: bool = True) -
         fh.write(b"".join(out))
 
 
+def write_vtp(path, x: np.ndarray, fields: dict, binary: bool = False) -> None:
+    """VTK XML PolyData as SPHinXsys writes it (ascii, ``Format`` capitalised, float64 here so
+    the positions survive exactly), or inline base64 binary with a UInt32 header."""
+    import base64
+
+    n = len(x)
+    points = np.zeros((n, 3))
+    points[:, : x.shape[1]] = x
+
+    def array(name, values, ncomp=1):
+        values = np.asarray(values, dtype="<f8")
+        if binary:
+            raw = values.tobytes()
+            body = base64.b64encode(np.array([len(raw)], "<u4").tobytes() + raw).decode()
+            fmt = 'format="binary"'
+        else:
+            body = " ".join(repr(float(v)) for v in values.ravel())
+            fmt = 'Format="ascii"'
+        return f'<DataArray Name="{name}" type="Float64" NumberOfComponents="{ncomp}" {fmt}>\n{body}\n</DataArray>\n'
+
+    text = ['<?xml version="1.0"?>\n<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian">\n',
+            f'<PolyData>\n<Piece NumberOfPoints="{n}" NumberOfVerts="{n}">\n<Points>\n', array("Position", points, 3),
+            '</Points>\n<PointData Vectors="vector">\n', array("Velocity", np.zeros((n, 3)), 3)]
+    text += [array(k, v) for k, v in fields.items()]
+    text += ['</PointData>\n<Verts>\n<DataArray type="Int32" Name="connectivity" Format="ascii">\n',
+             " ".join(map(str, range(n))), '\n</DataArray>\n<DataArray type="Int32" Name="offsets" Format="ascii">\n',
+             " ".join(map(str, range(1, n + 1))), "\n</DataArray>\n</Verts>\n</Piece>\n</PolyData>\n</VTKFile>\n"]
+    with open(path, "w") as fh:
+        fh.write("".join(text))
+
+
 def write_all(folder, x: np.ndarray, fields: dict) -> dict:
     """The same set in every format: {format name: path}."""
     paths = {
@@ -120,6 +151,8 @@ def write_all(folder, x: np.ndarray, fields: dict) -> dict:
         "csv": folder / "set.csv",
         "vtk-polydata-binary": folder / "poly_binary.vtk",
         "vtk-polydata-ascii": folder / "poly_ascii.vtk",
+        "vtp-ascii": folder / "set_ascii.vtp",
+        "vtp-binary": folder / "set_binary.vtp",
     }
     props = {"fluid": pysph_properties(x, fields)}
     write_pysph_hdf5(paths["pysph-hdf5"], props, t=0.5)
@@ -131,6 +164,8 @@ def write_all(folder, x: np.ndarray, fields: dict) -> dict:
     write_csv(paths["csv"], x, fields)
     write_vtk_polydata(paths["vtk-polydata-binary"], x, fields, binary=True)
     write_vtk_polydata(paths["vtk-polydata-ascii"], x, fields, binary=False)
+    write_vtp(paths["vtp-ascii"], x, fields)
+    write_vtp(paths["vtp-binary"], x, fields, binary=True)
     return {k: str(v) for k, v in paths.items()}
 
 

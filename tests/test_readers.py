@@ -55,6 +55,7 @@ def test_format_is_found_from_the_file(files):
         assert detect_format(paths[k]) == "meshio"
     for k in ("vtk-polydata-binary", "vtk-polydata-ascii"):
         assert detect_format(paths[k]) == "vtk-polydata"
+    assert detect_format(paths["vtp-ascii"]) == detect_format(paths["vtp-binary"]) == "vtp"
 
 
 @pytest.mark.parametrize("volumes", ["uniform", "m/rho", "vol", "m / rho"])
@@ -189,6 +190,10 @@ def test_bad_files_are_one_line_errors(tmp_path):
     write_vtk_polydata(tmp_path / "cut.vtk", x, fields)
     (tmp_path / "cut.vtk").write_bytes((tmp_path / "cut.vtk").read_bytes()[:900])
     _fails(tmp_path / "cut.vtk", "ends inside a data block")
+    (tmp_path / "bad.vtp").write_text('<VTKFile type="UnstructuredGrid"></VTKFile>')
+    _fails(tmp_path / "bad.vtp", "not a VTK PolyData file")
+    (tmp_path / "cut.vtp").write_text('<VTKFile type="PolyData"><PolyData>')
+    _fails(tmp_path / "cut.vtp", "not a readable VTK XML file")
     # not a file of any kind
     (tmp_path / "junk.vtu").write_text("junk")
     _fails(tmp_path / "junk.vtu", "meshio cannot read it")

@@ -204,7 +204,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     },
     "particles/file": {
         "kind": (C.choice(*PARTICLE_KINDS), REQUIRED, ""),
-        "path": (C.string, REQUIRED, "PySPH .hdf5/.npz, CSV with a header, legacy VTK POLYDATA, or any point file meshio reads; relative to the case file"),
+        "path": (C.string, REQUIRED, "PySPH .hdf5/.npz, CSV with a header, legacy VTK POLYDATA, .vtp, or any point file meshio reads; relative to the case file"),
         "dim": (C.integer(1, 3), REQUIRED, "use the first d coordinates"),
         "spacing": (C.number(0, lo_open=True), REQUIRED, "δr (h = (h/δr) δr); uniform volume V = δr^d"),
         "box": (C.lengths, None, "periodic box side lengths (origin 0); absent: free surface"),

@@ -20,6 +20,8 @@ Formats (``format: auto`` finds it from the file's first bytes and name):
 * **legacy VTK POLYDATA** (``.vtk`` with ``DATASET POLYDATA``, ASCII or BINARY, as DualSPHysics'
   PartVTK writes its particles; meshio does not read POLYDATA): ``POINTS`` and the
   ``POINT_DATA`` arrays (``SCALARS``, ``VECTORS``, ``FIELD``), the cells skipped.
+* **VTK XML PolyData** (``.vtp``, as SPHinXsys writes its particles; meshio does not read it):
+  the Points and the scalar PointData arrays, ascii or inline uncompressed base64 binary.
 
 With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).
 
@@ -370,8 +372,83 @@ def read_legacy_polydata(path: str, dim: int) -> RawParticles:
     return RawParticles(points[:, :dim], fields, "legacy VTK POLYDATA")
 
 
+_VTK_XML_TYPES = {"Int8": "i1", "UInt8": "u1", "Int16": "i2", "UInt16": "u2", "Int32": "i4", "UInt32": "u4",
+                  "Int64": "i8", "UInt64": "u8", "Float32": "f4", "Float64": "f8"}
+
+
+def _xml_attr(element, name: str, default=None):
+    for key, value in element.attrib.items():
+        if key.lower() == name.lower():
+            return value
+    return default
+
+
+def _xml_array(path: str, element, byte_order: str, header: str) -> np.ndarray:
+    """One ``DataArray`` of a VTK XML file, ascii or (uncompressed) base64 binary, as (n, c)."""
+    import base64
+
+    vtk_type = _xml_attr(element, "type", "Float32")
+    code = _VTK_XML_TYPES.get(vtk_type)
+    if code is None:
+        raise ParticleFileError(f"{path}: VTP DataArray type {vtk_type!r} is not supported")
+    ncomp = int(_xml_attr(element, "NumberOfComponents", 1))
+    fmt = (_xml_attr(element, "format", "ascii") or "ascii").lower()
+    text = element.text or ""
+    if fmt == "ascii":
+        try:
+            values = np.array(text.split(), dtype=float)
+        except ValueError:
+            raise ParticleFileError(f"{path}: VTP DataArray {_xml_attr(element, 'Name')!r} has words that are not numbers") from None
+    elif fmt == "binary":
+        raw = base64.b64decode("".join(text.split()))
+        endian = "<" if byte_order == "LittleEndian" else ">"
+        head = np.dtype(endian + header)
+        size = int(np.frombuffer(raw[: head.itemsize], dtype=head)[0])
+        values = np.frombuffer(raw[head.itemsize: head.itemsize + size], dtype=endian + code).astype(float)
+    else:
+        raise ParticleFileError(f"{path}: VTP data format {fmt!r} is not supported (ascii or inline binary)")
+    if len(values) % ncomp:
+        raise ParticleFileError(f"{path}: VTP DataArray {_xml_attr(element, 'Name')!r} does not hold whole tuples")
+    return values.reshape(-1, ncomp)
+
+
+def read_vtp(path: str, dim: int) -> RawParticles:
+    """A VTK XML PolyData file (``.vtp``, as SPHinXsys writes its particles; meshio does not read
+    it): the Points and the PointData arrays, ascii or inline uncompressed binary."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ParticleFileError(f"{path}: not a readable VTK XML file ({exc})") from None
+    if root.tag != "VTKFile" or _xml_attr(root, "type") != "PolyData":
+        raise ParticleFileError(f"{path}: not a VTK PolyData file")
+    if _xml_attr(root, "compressor"):
+        raise ParticleFileError(f"{path}: compressed VTP is not supported (write it uncompressed or as .vtu)")
+    byte_order = _xml_attr(root, "byte_order", "LittleEndian")
+    header = {"UInt32": "u4", "UInt64": "u8"}[_xml_attr(root, "header_type", "UInt32")]
+    pieces = root.findall("./PolyData/Piece")
+    if not pieces:
+        raise ParticleFileError(f"{path}: a VTP file without a Piece (no positions)")
+    points, fields = [], {}
+    for piece in pieces:
+        array = piece.find("./Points/DataArray")
+        if array is None:
+            raise ParticleFileError(f"{path}: a VTP Piece without Points (no positions)")
+        points.append(_xml_array(path, array, byte_order, header))
+        for data in piece.findall("./PointData/DataArray"):
+            value = _xml_array(path, data, byte_order, header)
+            if value.shape[1] == 1:
+                fields.setdefault(_xml_attr(data, "Name", "unnamed"), []).append(value[:, 0])
+    points = np.concatenate(points)
+    if len(points) == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: needs at least one point with {dim} coordinates (no positions)")
+    fields = {k: np.concatenate(v) for k, v in fields.items() if sum(map(len, v)) == len(points)}
+    return RawParticles(points[:, :dim], fields, "VTK XML PolyData")
+
+
 def detect_format(path: str) -> str:
-    """``pysph-hdf5``, ``pysph-npz``, ``csv``, ``vtk-polydata`` or ``meshio``, from the first
+    """``pysph-hdf5``, ``pysph-npz``, ``csv``, ``vtk-polydata``, ``vtp`` or ``meshio``, from the first
     bytes and the name."""
     with open(path, "rb") as fh:
         head = fh.read(8)
@@ -392,6 +469,8 @@ def detect_format(path: str) -> str:
         return "csv"
     if is_legacy_polydata(path):
         return "vtk-polydata"
+    if ext == ".vtp":
+        return "vtp"
     return "meshio"
 
 
@@ -402,7 +481,7 @@ def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None =
     if file_format == "pysph":
         if fmt not in ("pysph-hdf5", "pysph-npz"):
             fmt = "pysph-npz" if path.lower().endswith(".npz") else "pysph-hdf5"
-    elif file_format == "csv" or (file_format == "meshio" and fmt != "vtk-polydata"):
+    elif file_format == "csv" or (file_format == "meshio" and fmt not in ("vtk-polydata", "vtp")):
         fmt = file_format
     if array is not None and not fmt.startswith("pysph"):
         raise ParticleFileError(f"{path}: particles.array applies to PySPH files only (this one is read as {fmt})", key="array")
@@ -414,6 +493,8 @@ def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None =
         return read_csv(path, dim)
     if fmt == "vtk-polydata":
         return read_legacy_polydata(path, dim)
+    if fmt == "vtp":
+        return read_vtp(path, dim)
     return read_meshio(path, dim)
 
 
