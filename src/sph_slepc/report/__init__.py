@@ -1,0 +1,1 @@
+"""Reports on results files (no PETSc): ``compare`` overlays several."""
