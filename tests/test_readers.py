@@ -119,6 +119,20 @@ def test_pysph_array_choice(tmp_path):
         assert FileParticles(one, 2, 1.0).n_particles == 100  # the only one
 
 
+def test_pysph_ghost_and_remote_particles_are_left_out(tmp_path):
+    x, fields = sample_set()
+    ghosts = x[:7] + [N_SIDE, 0.0]  # periodic copies, as PySPH keeps them with only_real=False
+    everything = np.r_[ghosts[:3], x, ghosts[3:]]
+    props = pysph_properties(everything, {"tag": np.r_[np.full(3, 2.0), np.zeros(100), np.full(4, 1.0)]})
+    for writer, ext in ((write_pysph_hdf5, "hdf5"), (write_pysph_npz, "npz")):
+        path = str(tmp_path / f"g.{ext}")
+        writer(path, {"fluid": props})
+        p = FileParticles(path, 2, 1.0, BOX)
+        assert p.n_particles == 100 and "7 remote/ghost particles" in p.summary
+        np.testing.assert_array_equal(p.positions(np.arange(100)), everything[p.source_index])
+        assert sorted(p.source_index) == list(range(3, 103))
+
+
 def test_wrap_or_refuse_particles_outside_the_box(tmp_path):
     x, fields = sample_set()
     y = x.copy()

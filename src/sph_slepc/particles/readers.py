@@ -23,7 +23,9 @@ Formats (``format: auto`` finds it from the file's first bytes and name):
 * **VTK XML PolyData** (``.vtp``, as SPHinXsys writes its particles; meshio does not read it):
   the Points and the scalar PointData arrays, ascii or inline uncompressed base64 binary.
 
-With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).
+With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).  Of a
+PySPH array only the real particles are taken (``tag`` 0): remote and ghost copies (tags 1, 2,
+in a file dumped with ``only_real=False``) are left out, and counted in ``summary``.
 
 Volumes (``volumes``): ``uniform`` (V = δr^d), ``m/rho`` (V_b = m_b/ρ_b, the mass field ``m`` or
 ``mass`` over the density field ``rho``, ``rhop`` or ``density``), ``A/B`` (the field A over the
@@ -34,7 +36,8 @@ Checks, each a one-line ``ParticleFileError``: no positions, NaN/inf coordinates
 particles (exactly equal positions, after wrapping), a missing volume field or one with
 non-finite, zero or negative values.  In a periodic box (origin 0, sides ``box``) particles
 outside [0, L) are wrapped into it by default and counted (``n_wrapped``, in ``summary``), or,
-with ``outside_box: error``, refused.
+with ``outside_box: error``, refused.  Wrapping changes nothing in a periodic set, so a code's
+periodic domain [a, a + L) need not start at 0.
 
 The global order is the file's particles sorted along a Morton curve, so that a rank's index
 range is a compact region; ``source_index[i]`` is the file's index of particle i.
@@ -77,6 +80,8 @@ class RawParticles:
     format: str
     time: float | None = None
     array: str | None = None
+    left_out: int = 0  # PySPH remote/ghost particles (tag ≠ 0) not taken
+    rows: np.ndarray | None = None  # the file's row of each particle kept, when some were left out
 
 
 # -- the readers ------------------------------------------------------------------------------
@@ -117,8 +122,13 @@ def _pysph_points(path: str, props: dict, dim: int, fmt: str, time, array: str) 
         raise ParticleFileError(f"{path}: particle array {array!r}: coordinates of different lengths")
     n = lengths.pop()
     fields = {k: v.astype(float) for k, v in props.items() if len(v) == n and np.issubdtype(v.dtype, np.number)}
+    left_out, rows = 0, None
+    if "tag" in fields and np.any(fields["tag"] != 0):  # remote (1) and ghost (2) particles: copies
+        real = fields["tag"] == 0
+        left_out, rows = int((~real).sum()), np.nonzero(real)[0]
+        fields = {k: v[real] for k, v in fields.items()}
     points = np.stack([fields[c] for c in names], axis=1)
-    return RawParticles(points, fields, fmt, time, array)
+    return RawParticles(points, fields, fmt, time, array, left_out, rows)
 
 
 def read_pysph_hdf5(path: str, dim: int, array: str | None = None) -> RawParticles:
@@ -597,7 +607,8 @@ class FileParticles(PointSet):
             lower, extent = x.min(0), np.maximum(np.ptp(x, axis=0), 1e-300)
         order = morton_order(x, lower, extent)
         info = {"raw": raw, "n_wrapped": n_wrapped, "volumes": what}
-        return x[order], None if v is None else v[order], order, info
+        source = order if raw.rows is None else raw.rows[order]
+        return x[order], None if v is None else v[order], source, info
 
     def _points(self):
         x, v, _, _ = self._read
@@ -617,7 +628,7 @@ class FileParticles(PointSet):
 
     @property
     def source_index(self) -> np.ndarray:
-        """The file's index of each particle, in global order."""
+        """The file's index (row) of each particle, in global order."""
         return self._read[2]
 
     @property
@@ -644,4 +655,6 @@ class FileParticles(PointSet):
             parts.append(f"volumes {info['volumes']} in [{v.min():.6g}, {v.max():.6g}], mean δr^d × {v.mean() / self.spacing ** self.dim:.6f}")
         if info["n_wrapped"]:
             parts.append(f"{info['n_wrapped']} wrapped into the periodic box")
+        if raw.left_out:
+            parts.append(f"{raw.left_out} remote/ghost particles (tag ≠ 0) left out")
         return "; ".join(parts)
