@@ -222,8 +222,7 @@ class ShiftedParticles(PointSet):
 
         kernel = make_kernel(self.shift_kernel, self.dim, self.shift_h_over_dr, self.spacing)
         h = self.shift_h_over_dr * self.spacing
-        start = self._lattice.positions(np.arange(self._lattice.n_particles))
-        x = start.copy()
+        x = wrap_into_box(self._lattice.positions(np.arange(self._lattice.n_particles)), self.box)
         last = 0.0
         for _ in range(self.iterations):
             grad, _ = self._gradient_of_concentration(x, kernel, cKDTree)
