@@ -546,7 +546,7 @@ def volumes_from_fields(path: str, fields: dict, how: str) -> tuple[np.ndarray |
     if bad.any():
         k = int(np.argmax(bad))
         raise ParticleFileError(
-            f"{path}: volumes {what}: {int(bad.sum())} not finite and positive (the first: particle {k}, {v[k]!r})",
+            f"{path}: volumes {what}: {int(bad.sum())} not finite and positive (the first: particle {k}, {float(v[k])!r})",
             key="volumes",
         )
     return np.asarray(v, dtype=float), what
