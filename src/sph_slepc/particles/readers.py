@@ -1,0 +1,660 @@
+"""Particle sets read from files (plain NumPy/h5py/meshio, no MPI): every rank reads the whole
+file and serves its index range.
+
+Formats (``format: auto`` finds it from the file's first bytes and name):
+
+* **PySPH HDF5** (``.hdf5``, ``.h5``: an HDF5 file with a group ``particles/<array>/arrays``), as
+  ``pysph.solver.utils.dump`` writes it: one dataset per property (``x``, ``y``, ``z``, ``m``,
+  ``rho``, ``h``, ...; a property whose attribute ``stored`` is false is an empty placeholder),
+  ``solver_data`` attributes ``t``, ``dt``, ``count``.
+* **PySPH npz** (``.npz`` with a ``version`` entry): version 2 holds, pickled, ``particles`` =
+  ``{array: {"arrays": {prop: data}, "properties": ..., "constants": ...}}`` and
+  ``solver_data``; version 1 ``arrays`` = ``{array: {prop: data}}``.  Being pickles, they are
+  loaded with ``allow_pickle``: read only files you trust (as PySPH's own ``load`` does).
+* **CSV** (``.csv``): a header line naming the columns, then one row per particle; the separator
+  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped.
+  Positions are the columns ``x``, ``y``, ``z`` (also ``Pos.x``, ``Points:0``, …, case and units
+  in brackets ignored); every other numeric column is a field.
+* **anything meshio reads** (``.vtu``, ``.vtk``, ``.xdmf``, ...): the points' first ``dim``
+  coordinates, point-data arrays as fields.
+* **legacy VTK POLYDATA** (``.vtk`` with ``DATASET POLYDATA``, ASCII or BINARY, as DualSPHysics'
+  PartVTK writes its particles; meshio does not read POLYDATA): ``POINTS`` and the
+  ``POINT_DATA`` arrays (``SCALARS``, ``VECTORS``, ``FIELD``), the cells skipped.
+* **VTK XML PolyData** (``.vtp``, as SPHinXsys writes its particles; meshio does not read it):
+  the Points and the scalar PointData arrays, ascii or inline uncompressed base64 binary.
+
+With ``array`` the PySPH particle array is chosen (default: the only one, else ``fluid``).  Of a
+PySPH array only the real particles are taken (``tag`` 0): remote and ghost copies (tags 1, 2,
+in a file dumped with ``only_real=False``) are left out, and counted in ``summary``.
+
+Volumes (``volumes``): ``uniform`` (V = δr^d), ``m/rho`` (V_b = m_b/ρ_b, the mass field ``m`` or
+``mass`` over the density field ``rho``, ``rhop`` or ``density``), ``A/B`` (the field A over the
+field B), or the name of a field holding the volumes.  Field names match exactly, else ignoring
+case and units in brackets (``Mass [kg]`` is ``mass``).
+
+Checks, each a one-line ``ParticleFileError``: no positions, NaN/inf coordinates, coincident
+particles (exactly equal positions, after wrapping), a missing volume field or one with
+non-finite, zero or negative values.  In a periodic box (origin 0, sides ``box``) particles
+outside [0, L) are wrapped into it by default and counted (``n_wrapped``, in ``summary``), or,
+with ``outside_box: error``, refused.  Wrapping changes nothing in a periodic set, so a code's
+periodic domain [a, a + L) need not start at 0.
+
+The global order is the file's particles sorted along a Morton curve, so that a rank's index
+range is a compact region; ``source_index[i]`` is the file's index of particle i.
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import re
+import zipfile
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from .base import (
+    ParticleFileError,
+    PointSet,
+    coincident_pair,
+    morton_order,
+    outside_box,
+    wrap_into_box,
+)
+
+FILE_FORMATS = ("auto", "pysph", "meshio", "csv")
+OUTSIDE_BOX = ("wrap", "error")
+MASS_FIELDS = ("m", "mass")
+DENSITY_FIELDS = ("rho", "rhop", "density")
+_HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
+_ZIP_MAGIC = b"PK\x03\x04"
+
+
+@dataclass
+class RawParticles:
+    """What a reader found: coordinates (N × k), named per-particle fields, and a description."""
+
+    points: np.ndarray
+    fields: dict
+    format: str
+    time: float | None = None
+    array: str | None = None
+    left_out: int = 0  # PySPH remote/ghost particles (tag ≠ 0) not taken
+    rows: np.ndarray | None = None  # the file's row of each particle kept, when some were left out
+
+
+# -- the readers ------------------------------------------------------------------------------
+
+
+def _text(value) -> str:
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+def _choose_array(path: str, names: list, wanted: str | None) -> str:
+    if not names:
+        raise ParticleFileError(f"{path}: PySPH file without particle arrays")
+    if wanted is not None:
+        if wanted not in names:
+            raise ParticleFileError(
+                f"{path}: no particle array {wanted!r} (the file has {', '.join(sorted(names))})", key="array"
+            )
+        return wanted
+    if len(names) == 1:
+        return names[0]
+    if "fluid" in names:
+        return "fluid"
+    raise ParticleFileError(
+        f"{path}: several particle arrays ({', '.join(sorted(names))}) and none is 'fluid': choose one with particles.array",
+        key="array",
+    )
+
+
+def _pysph_points(path: str, props: dict, dim: int, fmt: str, time, array: str) -> RawParticles:
+    """Coordinates x, y, z of a PySPH property dict (1-D numeric arrays of one length)."""
+    props = {k: np.asarray(v) for k, v in props.items() if np.ndim(v) == 1 and len(v)}
+    names = ("x", "y", "z")[:dim]
+    missing = [c for c in names if c not in props]
+    if missing:
+        raise ParticleFileError(f"{path}: particle array {array!r} has no stored {', '.join(missing)} (no positions)")
+    lengths = {len(props[c]) for c in names}
+    if len(lengths) != 1:
+        raise ParticleFileError(f"{path}: particle array {array!r}: coordinates of different lengths")
+    n = lengths.pop()
+    fields = {k: v.astype(float) for k, v in props.items() if len(v) == n and np.issubdtype(v.dtype, np.number)}
+    left_out, rows = 0, None
+    if "tag" in fields and np.any(fields["tag"] != 0):  # remote (1) and ghost (2) particles: copies
+        real = fields["tag"] == 0
+        left_out, rows = int((~real).sum()), np.nonzero(real)[0]
+        fields = {k: v[real] for k, v in fields.items()}
+    points = np.stack([fields[c] for c in names], axis=1)
+    return RawParticles(points, fields, fmt, time, array, left_out, rows)
+
+
+def read_pysph_hdf5(path: str, dim: int, array: str | None = None) -> RawParticles:
+    """A PySPH ``.hdf5`` output file (``particles/<array>/arrays/<prop>``, ``solver_data``)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            if "particles" not in f:
+                raise ParticleFileError(f"{path}: an HDF5 file without a 'particles' group (not PySPH output)")
+            group = f["particles"]
+            name = _choose_array(path, [_text(k) for k in group.keys()], array)
+            if "arrays" not in group[name]:
+                raise ParticleFileError(f"{path}: particles/{name} has no 'arrays' group (not PySPH output)")
+            props = {}
+            for prop, dataset in group[name]["arrays"].items():
+                stored = dataset.attrs.get("stored", True)
+                if bool(stored) and dataset.ndim == 1:
+                    props[_text(prop)] = dataset[()]
+            time = None
+            if "solver_data" in f and "t" in f["solver_data"].attrs:
+                time = float(f["solver_data"].attrs["t"])
+    except OSError as exc:
+        raise ParticleFileError(f"{path}: cannot read it as HDF5 ({exc})") from None
+    return _pysph_points(path, props, dim, "PySPH HDF5", time, name)
+
+
+def _unpickled(value):
+    value = value.item() if isinstance(value, np.ndarray) and value.dtype == object else value
+    if isinstance(value, dict):
+        return {_text(k): _unpickled(v) for k, v in value.items()}
+    return value
+
+
+def read_pysph_npz(path: str, dim: int, array: str | None = None) -> RawParticles:
+    """A PySPH ``.npz`` output file, version 1 or 2 (pickled dictionaries: trusted files only)."""
+    try:
+        with np.load(path, allow_pickle=True, encoding="bytes") as data:
+            if "version" not in data.files:
+                raise ParticleFileError(f"{path}: an npz file without 'version' (not PySPH output)")
+            version = int(data["version"])
+            solver = _unpickled(data["solver_data"]) if "solver_data" in data.files else {}
+            if version == 1:
+                arrays = _unpickled(data["arrays"])
+                per_array = {k: v for k, v in arrays.items()}
+            elif version == 2:
+                particles = _unpickled(data["particles"])
+                per_array = {k: v.get("arrays", {}) for k, v in particles.items()}
+            else:
+                raise ParticleFileError(f"{path}: PySPH npz version {version} is not known (1 or 2)")
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        if isinstance(exc, ParticleFileError):
+            raise
+        raise ParticleFileError(f"{path}: cannot read it as npz ({exc})") from None
+    name = _choose_array(path, list(per_array), array)
+    time = solver.get("t") if isinstance(solver, dict) else None
+    return _pysph_points(path, per_array[name], dim, "PySPH npz", None if time is None else float(time), name)
+
+
+_POSITION_NAMES = (
+    ("x", "pos.x", "pos_x", "posx", "points:0", "points_0", "coords:0", "position:0", "position_x"),
+    ("y", "pos.y", "pos_y", "posy", "points:1", "points_1", "coords:1", "position:1", "position_y"),
+    ("z", "pos.z", "pos_z", "posz", "points:2", "points_2", "coords:2", "position:2", "position_z"),
+)
+
+
+def _column_key(name: str) -> str:
+    """A header name without quotes, units in brackets, blanks and case."""
+    name = name.strip().strip('"').strip("'")
+    name = re.sub(r"\s*[\[(].*?[\])]\s*$", "", name)
+    return name.strip().lower()
+
+
+def read_csv(path: str, dim: int) -> RawParticles:
+    """A CSV file with a header line naming the columns."""
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            lines = fh.read().splitlines()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParticleFileError(f"{path}: cannot read it as text ({exc})") from None
+    body = [(k, line) for k, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+    if not body:
+        raise ParticleFileError(f"{path}: an empty CSV file (no header, no positions)")
+    header = body[0][1]
+    sep = next((s for s in (";", ",", "\t") if s in header), None)
+    names = [n for n in (header.split(sep) if sep else header.split())]
+    keys = [_column_key(n) for n in names]
+    columns = {}
+    for axis in range(dim):
+        found = [j for j, k in enumerate(keys) if k in _POSITION_NAMES[axis]]
+        if not found:
+            raise ParticleFileError(
+                f"{path}: no column for coordinate {'xyz'[axis]} in the header (columns: {', '.join(n.strip() for n in names)})"
+            )
+        columns[axis] = found[0]
+    rows = body[1:]
+    if not rows:
+        raise ParticleFileError(f"{path}: a CSV header without rows (no positions)")
+    table = np.full((len(rows), len(names)), np.nan)
+    for i, (k, line) in enumerate(rows):
+        cells = line.split(sep) if sep else line.split()
+        if len(cells) != len(names):
+            raise ParticleFileError(f"{path}: line {k + 1} has {len(cells)} values, the header {len(names)}")
+        for j, cell in enumerate(cells):
+            try:
+                table[i, j] = float(cell)
+            except ValueError:
+                if j in columns.values():
+                    raise ParticleFileError(f"{path}: line {k + 1}: coordinate {cell.strip()!r} is not a number") from None
+    points = table[:, [columns[a] for a in range(dim)]]
+    fields = {names[j].strip().strip('"'): table[:, j] for j in range(len(names)) if not np.all(np.isnan(table[:, j]))}
+    return RawParticles(points, fields, "CSV")
+
+
+def read_meshio(path: str, dim: int) -> RawParticles:
+    """Any point file meshio reads; point-data arrays are the fields."""
+    import meshio
+
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            mesh = meshio.read(path)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, or prints and exits
+        why = " ".join(said.getvalue().split()) or str(exc) or type(exc).__name__
+        raise ParticleFileError(f"{path}: meshio cannot read it ({why})") from None
+    points = np.asarray(mesh.points, dtype=float)
+    if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: needs at least one point with {dim} coordinates (no positions)")
+    fields = {}
+    for name, value in mesh.point_data.items():
+        value = np.asarray(value)
+        if value.ndim == 2 and value.shape[1] == 1:
+            value = value[:, 0]
+        if value.ndim == 1 and len(value) == len(points) and np.issubdtype(value.dtype, np.number):
+            fields[name] = value.astype(float)
+    return RawParticles(points[:, :dim], fields, f"meshio ({os.path.splitext(path)[1] or 'no extension'})")
+
+
+_VTK_TYPES = {
+    "bit": None, "unsigned_char": "u1", "char": "i1", "unsigned_short": "u2", "short": "i2",
+    "unsigned_int": "u4", "int": "i4", "unsigned_long": "u8", "long": "i8", "float": "f4",
+    "double": "f8", "vtkidtype": "i4", "vtktypeint64": "i8", "vtktypeint32": "i4",
+    "vtktypeuint64": "u8", "vtktypeuint32": "u4", "vtktypefloat32": "f4", "vtktypefloat64": "f8",
+}
+
+
+def is_legacy_polydata(path: str) -> bool:
+    """A legacy VTK file (``# vtk DataFile``) whose dataset is POLYDATA (meshio reads only
+    unstructured and structured legacy grids; DualSPHysics' PartVTK writes point sets so)."""
+    with open(path, "rb") as fh:
+        head = [fh.readline(256) for _ in range(4)]
+    return head[0].startswith(b"# vtk DataFile") and head[3].strip().upper().startswith(b"DATASET POLYDATA")
+
+
+class _LegacyVtk:
+    """Sequential reader of a legacy VTK file's sections, ASCII or big-endian BINARY."""
+
+    def __init__(self, path: str):
+        self.path = path
+        with open(path, "rb") as fh:
+            self.data = fh.read()
+        self.pos = 0
+        self.line()  # "# vtk DataFile Version x.y"
+        self.line()  # title
+        mode = self.line().upper()
+        if mode not in ("ASCII", "BINARY"):
+            raise ParticleFileError(f"{path}: legacy VTK file neither ASCII nor BINARY ({mode!r})")
+        self.binary = mode == "BINARY"
+
+    def line(self) -> str:
+        while self.pos < len(self.data):
+            end = self.data.find(b"\n", self.pos)
+            end = len(self.data) if end < 0 else end
+            text = self.data[self.pos:end].decode("latin-1").strip()
+            self.pos = end + 1
+            if text:
+                return text
+        return ""
+
+    def values(self, count: int, vtk_type: str) -> np.ndarray:
+        code = _VTK_TYPES.get(vtk_type.lower())
+        if code is None:
+            raise ParticleFileError(f"{self.path}: legacy VTK data type {vtk_type!r} is not supported")
+        if self.binary:
+            size = count * int(code[1])
+            raw = self.data[self.pos:self.pos + size]
+            if len(raw) < size:
+                raise ParticleFileError(f"{self.path}: legacy VTK file ends inside a data block")
+            self.pos += size
+            return np.frombuffer(raw, dtype=">" + code, count=count).astype(float)
+        out, got = [], 0
+        while got < count:
+            line = self.line()
+            if not line:
+                raise ParticleFileError(f"{self.path}: legacy VTK file ends inside a data block")
+            words = line.split()
+            out.extend(words)
+            got += len(words)
+        try:
+            return np.array(out[:count], dtype=float)
+        except ValueError:
+            raise ParticleFileError(f"{self.path}: legacy VTK data block with words that are not numbers") from None
+
+
+def read_legacy_polydata(path: str, dim: int) -> RawParticles:
+    """Points and POINT_DATA (SCALARS, VECTORS, NORMALS, FIELD) of a legacy VTK POLYDATA file;
+    the cells (VERTICES, LINES, ...) are skipped."""
+    vtk = _LegacyVtk(path)
+    points, fields, n = None, {}, None
+    section = vtk.line()  # DATASET POLYDATA
+    while True:
+        section = vtk.line()
+        if not section:
+            break
+        words = section.split()
+        key = words[0].upper()
+        if key == "POINTS":
+            n = int(words[1])
+            points = vtk.values(3 * n, words[2]).reshape(n, 3)
+        elif key in ("VERTICES", "LINES", "POLYGONS", "TRIANGLE_STRIPS"):
+            if len(words) == 3 and vtk.data[vtk.pos:vtk.pos + 7].upper() == b"OFFSETS":  # VTK 5.x
+                n_off, n_conn = int(words[1]), int(words[2])
+                vtk.values(n_off, vtk.line().split()[1])
+                vtk.values(n_conn, vtk.line().split()[1])
+            else:
+                vtk.values(int(words[2]), "int")
+        elif key in ("POINT_DATA", "CELL_DATA"):
+            if key == "CELL_DATA":
+                break  # point data come first in the files of particle codes; stop at cells
+        elif key == "SCALARS":
+            ncomp = int(words[3]) if len(words) > 3 else 1
+            mark = vtk.pos
+            if not vtk.line().upper().startswith("LOOKUP_TABLE"):
+                vtk.pos = mark
+            value = vtk.values(ncomp * n, words[2]).reshape(n, ncomp)
+            fields[words[1]] = value[:, 0] if ncomp == 1 else value
+        elif key in ("VECTORS", "NORMALS"):
+            fields[words[1]] = vtk.values(3 * n, words[2]).reshape(n, 3)
+        elif key == "FIELD":
+            for _ in range(int(words[2])):
+                name, ncomp, ntuples, vtk_type = vtk.line().split()[:4]
+                value = vtk.values(int(ncomp) * int(ntuples), vtk_type).reshape(int(ntuples), int(ncomp))
+                fields[name] = value[:, 0] if int(ncomp) == 1 else value
+        elif key in ("METADATA", "INFORMATION", "NAME", "DATA", "COMPONENT_NAMES"):
+            continue
+        else:
+            raise ParticleFileError(f"{path}: legacy VTK section {words[0]!r} is not supported")
+    if points is None or n == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: a legacy VTK file without points (no positions)")
+    fields = {k: v for k, v in fields.items() if v.ndim == 1 and len(v) == n}
+    return RawParticles(points[:, :dim], fields, "legacy VTK POLYDATA")
+
+
+_VTK_XML_TYPES = {"Int8": "i1", "UInt8": "u1", "Int16": "i2", "UInt16": "u2", "Int32": "i4", "UInt32": "u4",
+                  "Int64": "i8", "UInt64": "u8", "Float32": "f4", "Float64": "f8"}
+
+
+def _xml_attr(element, name: str, default=None):
+    for key, value in element.attrib.items():
+        if key.lower() == name.lower():
+            return value
+    return default
+
+
+def _xml_array(path: str, element, byte_order: str, header: str) -> np.ndarray:
+    """One ``DataArray`` of a VTK XML file, ascii or (uncompressed) base64 binary, as (n, c)."""
+    import base64
+
+    vtk_type = _xml_attr(element, "type", "Float32")
+    code = _VTK_XML_TYPES.get(vtk_type)
+    if code is None:
+        raise ParticleFileError(f"{path}: VTP DataArray type {vtk_type!r} is not supported")
+    ncomp = int(_xml_attr(element, "NumberOfComponents", 1))
+    fmt = (_xml_attr(element, "format", "ascii") or "ascii").lower()
+    text = element.text or ""
+    if fmt == "ascii":
+        try:
+            values = np.array(text.split(), dtype=float)
+        except ValueError:
+            raise ParticleFileError(f"{path}: VTP DataArray {_xml_attr(element, 'Name')!r} has words that are not numbers") from None
+    elif fmt == "binary":
+        raw = base64.b64decode("".join(text.split()))
+        endian = "<" if byte_order == "LittleEndian" else ">"
+        head = np.dtype(endian + header)
+        size = int(np.frombuffer(raw[: head.itemsize], dtype=head)[0])
+        values = np.frombuffer(raw[head.itemsize: head.itemsize + size], dtype=endian + code).astype(float)
+    else:
+        raise ParticleFileError(f"{path}: VTP data format {fmt!r} is not supported (ascii or inline binary)")
+    if len(values) % ncomp:
+        raise ParticleFileError(f"{path}: VTP DataArray {_xml_attr(element, 'Name')!r} does not hold whole tuples")
+    return values.reshape(-1, ncomp)
+
+
+def read_vtp(path: str, dim: int) -> RawParticles:
+    """A VTK XML PolyData file (``.vtp``, as SPHinXsys writes its particles; meshio does not read
+    it): the Points and the PointData arrays, ascii or inline uncompressed binary."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ParticleFileError(f"{path}: not a readable VTK XML file ({exc})") from None
+    if root.tag != "VTKFile" or _xml_attr(root, "type") != "PolyData":
+        raise ParticleFileError(f"{path}: not a VTK PolyData file")
+    if _xml_attr(root, "compressor"):
+        raise ParticleFileError(f"{path}: compressed VTP is not supported (write it uncompressed or as .vtu)")
+    byte_order = _xml_attr(root, "byte_order", "LittleEndian")
+    header = {"UInt32": "u4", "UInt64": "u8"}[_xml_attr(root, "header_type", "UInt32")]
+    pieces = root.findall("./PolyData/Piece")
+    if not pieces:
+        raise ParticleFileError(f"{path}: a VTP file without a Piece (no positions)")
+    points, fields = [], {}
+    for piece in pieces:
+        array = piece.find("./Points/DataArray")
+        if array is None:
+            raise ParticleFileError(f"{path}: a VTP Piece without Points (no positions)")
+        points.append(_xml_array(path, array, byte_order, header))
+        for data in piece.findall("./PointData/DataArray"):
+            value = _xml_array(path, data, byte_order, header)
+            if value.shape[1] == 1:
+                fields.setdefault(_xml_attr(data, "Name", "unnamed"), []).append(value[:, 0])
+    points = np.concatenate(points)
+    if len(points) == 0 or points.shape[1] < dim:
+        raise ParticleFileError(f"{path}: needs at least one point with {dim} coordinates (no positions)")
+    fields = {k: np.concatenate(v) for k, v in fields.items() if sum(map(len, v)) == len(points)}
+    return RawParticles(points[:, :dim], fields, "VTK XML PolyData")
+
+
+def detect_format(path: str) -> str:
+    """``pysph-hdf5``, ``pysph-npz``, ``csv``, ``vtk-polydata``, ``vtp`` or ``meshio``, from the first
+    bytes and the name."""
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+    ext = os.path.splitext(path)[1].lower()
+    if head == _HDF5_MAGIC:
+        import h5py
+
+        try:
+            with h5py.File(path, "r") as f:
+                if "particles" in f and isinstance(f["particles"], h5py.Group):
+                    return "pysph-hdf5"
+        except OSError:
+            pass
+        return "meshio"
+    if head[:4] == _ZIP_MAGIC and ext == ".npz":
+        return "pysph-npz"
+    if ext in (".csv", ".txt"):
+        return "csv"
+    if is_legacy_polydata(path):
+        return "vtk-polydata"
+    if ext == ".vtp":
+        return "vtp"
+    return "meshio"
+
+
+def read_raw(path: str, dim: int, file_format: str = "auto", array: str | None = None) -> RawParticles:
+    if not os.path.isfile(path):
+        raise ParticleFileError(f"{path}: no such file")
+    fmt = detect_format(path)
+    if file_format == "pysph":
+        if fmt not in ("pysph-hdf5", "pysph-npz"):
+            fmt = "pysph-npz" if path.lower().endswith(".npz") else "pysph-hdf5"
+    elif file_format == "csv" or (file_format == "meshio" and fmt not in ("vtk-polydata", "vtp")):
+        fmt = file_format
+    if array is not None and not fmt.startswith("pysph"):
+        raise ParticleFileError(f"{path}: particles.array applies to PySPH files only (this one is read as {fmt})", key="array")
+    if fmt == "pysph-hdf5":
+        return read_pysph_hdf5(path, dim, array)
+    if fmt == "pysph-npz":
+        return read_pysph_npz(path, dim, array)
+    if fmt == "csv":
+        return read_csv(path, dim)
+    if fmt == "vtk-polydata":
+        return read_legacy_polydata(path, dim)
+    if fmt == "vtp":
+        return read_vtp(path, dim)
+    return read_meshio(path, dim)
+
+
+# -- from what was read to a checked particle set --------------------------------------------
+
+
+def _field(path: str, fields: dict, name: str, aliases=()) -> tuple[str, np.ndarray]:
+    for candidate in (name, *aliases):
+        if candidate in fields:
+            return candidate, fields[candidate]
+    loose = {_column_key(k): k for k in fields}  # no case, no units in brackets
+    for candidate in (name, *aliases):
+        if _column_key(candidate) in loose:
+            key = loose[_column_key(candidate)]
+            return key, fields[key]
+    wanted = " or ".join(dict.fromkeys((name, *aliases)))
+    raise ParticleFileError(
+        f"{path}: no field {wanted} for the volumes (fields: {', '.join(sorted(fields)) or 'none'})", key="volumes"
+    )
+
+
+def volumes_from_fields(path: str, fields: dict, how: str) -> tuple[np.ndarray | None, str]:
+    """(V_b in file order or None for uniform, a description) for ``volumes: how``."""
+    if how == "uniform":
+        return None, "uniform δr^d"
+    if "/" in how:
+        top, bottom = (s.strip() for s in how.split("/", 1))
+        if (top, bottom) == ("m", "rho"):
+            (mname, m), (rname, rho) = _field(path, fields, "m", MASS_FIELDS[1:]), _field(path, fields, "rho", DENSITY_FIELDS[1:])
+        else:
+            (mname, m), (rname, rho) = _field(path, fields, top), _field(path, fields, bottom)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = m / rho
+        what = f"{mname}/{rname}"
+    else:
+        name, v = _field(path, fields, how)
+        what = name
+    bad = ~np.isfinite(v) | (v <= 0.0)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ParticleFileError(
+            f"{path}: volumes {what}: {int(bad.sum())} not finite and positive (the first: particle {k}, {float(v[k])!r})",
+            key="volumes",
+        )
+    return np.asarray(v, dtype=float), what
+
+
+def check_points(path: str, x: np.ndarray, box, outside: str = "wrap") -> tuple[np.ndarray, int]:
+    """(positions, number wrapped into the box) after the checks of the module docstring."""
+    finite = np.all(np.isfinite(x), axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        raise ParticleFileError(f"{path}: {int((~finite).sum())} particles with coordinates that are not finite numbers (the first: particle {k})")
+    n_wrapped = 0
+    if box is not None:
+        out = outside_box(x, box)
+        n_wrapped = int(out.sum())
+        if n_wrapped and outside == "error":
+            k = int(np.argmax(out))
+            raise ParticleFileError(
+                f"{path}: {n_wrapped} particles outside the periodic box [0, L) (the first: particle {k} at "
+                f"{np.array2string(x[k], precision=6)}; outside_box: wrap puts them in)", key="box",
+            )
+        x = wrap_into_box(x, box)
+    pair = coincident_pair(x)
+    if pair is not None:
+        a, b = pair
+        raise ParticleFileError(
+            f"{path}: particles {a} and {b} are at the same position {np.array2string(x[a], precision=6)}"
+        )
+    return x, n_wrapped
+
+
+@dataclass(frozen=True)
+class FileParticles(PointSet):
+    """Particles read from a file (see the module docstring): ``FileParticles(path, dim,
+    spacing, box_lengths=None, volumes="uniform", array=None, file_format="auto",
+    outside_box="wrap")``.  ``spacing`` is δr (the smoothing length is h = (h/δr) δr); ``box``
+    (side lengths, origin at 0) makes the set periodic."""
+
+    path: str
+    dim: int
+    spacing: float
+    box_lengths: tuple | None = None
+    volume_source: str = "uniform"
+    array: str | None = None
+    file_format: str = "auto"
+    outside: str = "wrap"
+
+    @cached_property
+    def _read(self):
+        raw = read_raw(self.path, self.dim, self.file_format, self.array)
+        x = np.ascontiguousarray(raw.points[:, : self.dim], dtype=float)
+        box = self.box
+        x, n_wrapped = check_points(self.path, x, box, self.outside)
+        v, what = volumes_from_fields(self.path, raw.fields, self.volume_source)
+        if box is not None:
+            lower, extent = np.zeros(self.dim), box
+        else:
+            lower, extent = x.min(0), np.maximum(np.ptp(x, axis=0), 1e-300)
+        order = morton_order(x, lower, extent)
+        info = {"raw": raw, "n_wrapped": n_wrapped, "volumes": what}
+        source = order if raw.rows is None else raw.rows[order]
+        return x[order], None if v is None else v[order], source, info
+
+    def _points(self):
+        x, v, _, _ = self._read
+        return x, v
+
+    @property
+    def _uniform_by_construction(self) -> bool:
+        return self.volume_source == "uniform"
+
+    def check(self) -> None:
+        """Read the file now (raises ParticleFileError)."""
+        self._read
+
+    @property
+    def box(self) -> np.ndarray | None:
+        return None if self.box_lengths is None else np.asarray(self.box_lengths, float)
+
+    @property
+    def source_index(self) -> np.ndarray:
+        """The file's index (row) of each particle, in global order."""
+        return self._read[2]
+
+    @property
+    def n_wrapped(self) -> int:
+        """How many particles were outside the periodic box and wrapped into it."""
+        return self._read[3]["n_wrapped"]
+
+    @property
+    def time(self) -> float | None:
+        """The simulation time stored in the file (PySPH ``solver_data`` ``t``), if any."""
+        return self._read[3]["raw"].time
+
+    @property
+    def summary(self) -> str:
+        """One line on what was read, for the pipeline to print."""
+        x, v, _, info = self._read
+        raw = info["raw"]
+        parts = [f"{len(x)} particles from {os.path.basename(self.path)} ({raw.format}"
+                 + (f", array {raw.array}" if raw.array else "")
+                 + (f", t = {raw.time:g}" if raw.time is not None else "") + ")"]
+        if v is None:
+            parts.append(f"volumes δr^{self.dim} = {self.spacing ** self.dim:g}")
+        else:
+            parts.append(f"volumes {info['volumes']} in [{v.min():.6g}, {v.max():.6g}], mean δr^d × {v.mean() / self.spacing ** self.dim:.6f}")
+        if info["n_wrapped"]:
+            parts.append(f"{info['n_wrapped']} wrapped into the periodic box")
+        if raw.left_out:
+            parts.append(f"{raw.left_out} remote/ghost particles (tag ≠ 0) left out")
+        return "; ".join(parts)
