@@ -43,6 +43,10 @@ def test_shipped_case_at_tiny_size(path, tmp_path, comm):
     assert res.lambda_min == pytest.approx(dense[1], rel=1e-8)
     assert res.lambda_max == pytest.approx(dense[-1], rel=1e-8)
     np.testing.assert_allclose(res.eigenvalues, dense, atol=1e-9 * dense[-1])
+    for name, exact in (("lambda_min", dense[1]), ("lambda_max", dense[-1])):
+        s = res.solves[name]  # the error asked for is delivered, and its estimate is honest
+        error = abs(s["value"] / exact - 1)
+        assert error <= s["tol"] and error <= max(s["relative_error_estimate"], 1e-13), (name, s)
     if case.particles.is_perfect_periodic_lattice:
         assert res.theory["condition_number_exact"] == pytest.approx(res.condition_number, rel=1e-8)
     if comm.rank == 0:

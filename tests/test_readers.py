@@ -273,3 +273,32 @@ def test_every_format_gives_the_same_kappa(files, tmp_path, write_case, comm):
     ref = kappas["pysph-hdf5"]
     for fmt, kappa in kappas.items():
         assert kappa == pytest.approx(ref, rel=1e-12), fmt
+
+
+@pytest.mark.parametrize("constant_mode", ["deflate", "pin"])
+def test_m_over_rho_volumes_through_the_pipeline_match_the_dense_symmetrised_matrix(files, write_case, comm,
+                                                                                   constant_mode):
+    """Per-particle volumes V = m/ρ: the distributed S = D − V^½ G V^½ against a dense solve of
+    the same matrix built independently (all pairs, all images)."""
+    from sph_slepc.pipeline import run_case
+
+    _, _, paths = files
+    case = load_case(write_case({"particles": {"kind": "file", "path": paths["pysph-hdf5"], "dim": 2,
+                                               "spacing": 1.0, "box": list(BOX), "volumes": "m/rho"},
+                                 "solve": {"spectrum": "full", "constant_mode": constant_mode},
+                                 "output": {"plots": False}}))
+    check_particles(case)
+    assert case.particles.uniform_volume is None
+    res = run_case(case, comm, quiet=True)
+    p = case.particles
+    x, v = p.positions(np.arange(p.n_particles)), p.volumes(np.arange(p.n_particles))
+    _, s = dense_symmetrised(make_kernel("wendland-c2", 2, 2.0), x, v, p.box)
+    if constant_mode == "pin":
+        s = s[1:, 1:]
+    dense = np.linalg.eigvalsh(s)
+    lam_min = dense[1] if constant_mode == "deflate" else dense[0]
+    assert res.lambda_min == pytest.approx(lam_min, rel=1e-9)
+    assert res.lambda_max == pytest.approx(dense[-1], rel=1e-9)
+    np.testing.assert_allclose(res.eigenvalues, dense, atol=1e-10 * dense[-1])
+    if comm.rank == 0:
+        np.testing.assert_allclose(res.volumes, v)

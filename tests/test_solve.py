@@ -49,8 +49,9 @@ def test_periodic_lattice_matches_the_exact_spectrum(write_case, comm, dim, n, h
     np.testing.assert_allclose(res.eigenvalues_exact, exact)
     for name, exact_value in (("lambda_min", nonzero[0]), ("lambda_max", exact[-1])):
         s = res.solves[name]
-        assert s["method"] == "lanczos" and s["iterations"] >= 1 and s["tol"] == 1e-10
-        assert s["converged_reason"] in ("CONVERGED_ERROR_ESTIMATE", "LIMITED_BY_ROUNDING")
+        assert s["method"] == {"lambda_min": "krylovschur/shift", "lambda_max": "lanczos"}[name]
+        assert s["iterations"] >= 1 and s["tol"] == 1e-10
+        assert s["converged_reason"] in ("CONVERGED_TOL", "CONVERGED_ERROR_ESTIMATE")
         # the error asked for is delivered, and the estimate stored beside it bounds the error
         error = abs(s["value"] / exact_value - 1)
         assert error <= s["tol"] and s["relative_error_estimate"] <= s["tol"]
@@ -157,9 +158,10 @@ def test_command_line_options_override_the_case_per_solve(write_case, comm):
 
 def test_an_eps_type_on_the_command_line_hands_an_end_to_slepc(write_case, comm):
     data = lattice_case(2, 12)
+    data["solve"] = {"lambda_min_method": "lanczos"}
     _, res = run(write_case, data, comm, petsc_options={"lambda_max_eps_type": "krylovschur"})
     assert res.solves["lambda_max"]["method"].startswith("krylovschur")
-    assert res.solves["lambda_min"]["method"] == "lanczos"
+    assert res.solves["lambda_min"]["method"] == "lanczos"  # the other end is left as the case asks
     exact = theory.exact_spectrum(make_kernel("wendland-c2", 2, 2.0), load_case(write_case(data)).particles)
     assert res.lambda_max == pytest.approx(exact[-1], rel=1e-10)
     from petsc4py import PETSc
@@ -218,7 +220,7 @@ def test_auto_method_follows_the_estimated_condition_number(write_case):
         return lambda_min_method(case, make_kernel("wendland-c2", dim, 2.0))[0]
 
     # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 442 at L = 100, 3 980 at L = 300
-    assert method(2, 100) == "lanczos"
+    assert method(2, 100) == "krylovschur"
     assert method(2, 300) == "gd-gamg"
-    assert method(3, 60) == "lanczos"
+    assert method(3, 60) == "krylovschur"
     assert method(2, 300, periodic=False) == "gd-gamg"

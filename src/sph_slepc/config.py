@@ -35,11 +35,9 @@ GD_GAMG_ABOVE_KAPPA = 2000.0
 THEORY_MODES = ("auto", "off")
 PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")
 
-#: False while the assembly takes one volume for every particle (``particles.volume``): a file
-#: whose volumes differ (``particles.volumes`` other than uniform) is then refused by
-#: ``check_particles`` with a one-line error.  Set True once -L is assembled with per-particle
-#: volumes (the symmetrised S = D − V^½ G V^½ from ``particles.volumes(indices)``).
-PER_PARTICLE_VOLUMES_ASSEMBLED = False
+#: True: -L is assembled with per-particle volumes (the symmetrised S = D − V^½ G V^½ from
+#: ``particles.volumes(indices)``, see ``laplacian``); False would refuse sets whose volumes differ.
+PER_PARTICLE_VOLUMES_ASSEMBLED = True
 
 #: Largest N for which ``spectrum: full`` is allowed (dense LAPACK: 8 N² bytes, O(N³) time).
 FULL_SPECTRUM_MAX = 12000
@@ -74,6 +72,7 @@ class SolveSpec:
     lambda_min_method: str = "auto"
     lambda_max_method: str = "auto"
     max_steps: int = 100000
+    lambda_min_nev: int = 0
     lambda_min_ncv: int = 32
     lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
@@ -249,6 +248,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
         "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos)"),
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
+        "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
         "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),

@@ -57,7 +57,7 @@ def local_rows(particles, kernel, comm: MPI.Comm) -> LocalRows:
     per-particle volumes, the rows of the symmetrised S (see ``laplacian``)."""
     start, end = ownership_range(particles.n_particles, comm.rank, comm.size)
     candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
-    uniform = getattr(particles, "uniform_volume", particles.volume if hasattr(particles, "volume") else None)
+    uniform = particles.uniform_volume
     volumes = {} if uniform is not None else {
         "own_volumes": particles.volumes(np.arange(start, end)),
         "source_volumes": particles.volumes(candidates),
@@ -86,16 +86,24 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
 
     spacing = case.particles.spacing
     kappa = condition_number_eq36(kernel, float(np.max(case.particles.extent)) / spacing, spacing)
-    method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "lanczos"
+    method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "krylovschur"
     return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
 
 
-def lambda_max_method(case: Case) -> str:
-    """λ_max: the unrestarted Lanczos run unless the case asks for Krylov–Schur."""
-    return "lanczos" if case.solve.lambda_max_method == "auto" else case.solve.lambda_max_method
+def lambda_max_method(case: Case) -> tuple[str, str]:
+    """λ_max: ``auto`` is the unrestarted Lanczos run on a perfect periodic lattice (the top of
+    its spectrum is a plateau of exactly degenerate or well-resolved values, where Ritz values
+    converge long before residuals), Krylov–Schur for the 2d + 1 largest eigenvalues elsewhere
+    (disorder splits the top into near-degenerate clusters that a single Ritz value cannot
+    resolve, while the residual test stays honest there)."""
+    if case.solve.lambda_max_method != "auto":
+        return case.solve.lambda_max_method, "as the case asks"
+    if case.particles.is_perfect_periodic_lattice:
+        return "lanczos", "a perfect periodic lattice"
+    return "krylovschur", "a disordered or bounded set"
 
 
-def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
+def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int, weights: np.ndarray | None = None):
     """-L without row and column 0 (the paper's pinned pressure), and the indicators of the
     components that do not contain particle 0 (still null vectors of the pinned matrix)."""
     start, end = mat.getOwnershipRange()
@@ -103,8 +111,10 @@ def _pinned(mat: PETSc.Mat, labels: np.ndarray, n_components: int):
     index_set = PETSc.IS().createGeneral(keep, comm=mat.getComm())
     sub = mat.createSubMatrix(index_set, index_set)
     index_set.destroy()
-    sub_labels = labels[1:] if start == 0 and end > 0 else labels
-    vectors = indicator_vectors(sub, sub_labels, n_components)
+    owns_zero = start == 0 and end > 0
+    sub_labels = labels[1:] if owns_zero else labels
+    sub_weights = None if weights is None else (weights[1:] if owns_zero else weights)
+    vectors = indicator_vectors(sub, sub_labels, n_components, sub_weights)
     comm = mat.getComm().tompi4py()
     label_of_zero = comm.bcast(labels[0] if start == 0 and end > 0 else None, root=0)
     return sub, [v for c, v in enumerate(vectors) if c != label_of_zero]
@@ -122,6 +132,10 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     say(f"{case.name}: N = {n_global} particles in d = {particles.dim}, {kernel.name}, "
         f"h/δr = {case.kernel.h_over_dr:g}, {'periodic' if particles.periodic else 'free surface'}, "
         f"{comm.size} rank{'s' if comm.size > 1 else ''}")
+    if getattr(particles, "summary", None):
+        say(f"  particles: {particles.summary}")
+    if getattr(particles, "uniform_volume", 1.0) is None:
+        say("  per-particle volumes: solving the symmetrised S = D - V^1/2 G V^1/2 (same spectrum as -L)")
 
     with _timed(timings, "assembly", comm):
         rows = local_rows(particles, kernel, comm)
@@ -152,24 +166,27 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         },
     )
     results.positions = _gather(comm, particles.positions(np.arange(start, end)))
-    results.volumes = None if comm.rank else np.full(n_global, particles.volume)
+    results.volumes = _gather(comm, particles.volumes(np.arange(start, end)))
     results.source_index = getattr(particles, "source_index", None) if comm.rank == 0 else None
 
     operator, deflation = mat, null_space
     if case.solve.constant_mode == "pin":
-        operator, deflation = _pinned(mat, labels, n_components)
+        operator, deflation = _pinned(mat, labels, n_components, weights)
 
     vectors = {}
     if case.solve.extremes:
         method, why = lambda_min_method(case, kernel)
-        methods = {"lambda_min": method, "lambda_max": lambda_max_method(case)}
-        say(f"  lambda_min by {method}: {why}; lambda_max by {methods['lambda_max']}; "
+        top, why_top = lambda_max_method(case)
+        methods = {"lambda_min": method, "lambda_max": top}
+        say(f"  lambda_min by {method}: {why}; lambda_max by {top}: {why_top}; "
             f"relative error wanted {case.solve.tol:g}")
         with _timed(timings, "extremes", comm):
             solves, vectors = solve_extremes(
                 operator, deflation, case.solve.tol, methods,
                 {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
+                nev={"lambda_min": case.solve.lambda_min_nev or 2 * particles.dim + 1,
+                     "lambda_max": 2 * particles.dim + 1},
             )
         results.solves = {k: v.as_dict() for k, v in solves.items()}
         results.lambda_min = solves["lambda_min"].value

@@ -42,7 +42,7 @@ class EigenSolve:
     ncv: int
     deflation_dim: int
     matrix_size: int
-    second_value: float = float("nan")  # the next converged eigenvalue, when SLEPc found one
+    converged_values: tuple = ()  # every converged eigenvalue, nearest the wanted end first
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -85,6 +85,7 @@ def solve_extreme(
     case_options: dict[str, str] | None = None,
     user_options: dict[str, str] | None = None,
     return_vector: bool = False,
+    initial: PETSc.Vec | None = None,
 ):
     """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
     orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
@@ -107,6 +108,8 @@ def solve_extreme(
         eps.setDimensions(nev=nev, ncv=min(room, max(16, 2 * nev, int(defaults.pop("ncv", 16)))))
         if deflation:
             eps.setDeflationSpace(list(deflation))
+        if initial is not None:
+            eps.setInitialSpace([initial])
         eps.setOptionsPrefix(prefix)
         with options_in_database(merged_options(prefix, defaults, user_options or {})):
             eps.setFromOptions()
@@ -129,11 +132,8 @@ def solve_extreme(
         residual.axpy(-value, x)
         res_norm = residual.norm()
         residual.destroy()
-        second = float("nan")
-        for k in range(1, n_conv):  # the nearest other converged eigenvalue gives a gap
-            other = complex(eps.getEigenvalue(k)).real
-            if abs(other - value) > res_norm and (np.isnan(second) or abs(other - value) < abs(second - value)):
-                second = other
+        converged = sorted((complex(eps.getEigenvalue(k)).real for k in range(n_conv)),
+                           reverse=which != "smallest")
         ncv = eps.getDimensions()[1]
         st = eps.getST()
         method = f"{eps.getType()}/{st.getType()}"
@@ -154,7 +154,7 @@ def solve_extreme(
             ncv=int(ncv),
             deflation_dim=len(deflation),
             matrix_size=int(n),
-            second_value=second,
+            converged_values=tuple(converged),
         )
         if return_vector:
             return solve, x

@@ -4,11 +4,15 @@ cheapest where it is used, with an error estimate stored beside each value.
 * ``lanczos`` (``petsc/lanczos.py``): one unrestarted Lanczos run for every end that uses it,
   stopped on the error estimate of its Ritz values: the fewest matrix-vector products for the
   plateau at the top of a lattice's spectrum, and for both ends when κ is moderate.
-* ``krylovschur``, ``gd-gamg`` (``petsc/eigen.py``): SLEPc, stopped on the relative residual
-  τ = sqrt(tol)/2 (the eigenvalue error of a symmetric matrix is about ‖r‖²/gap, and the gap at
-  the bottom is about λ_min), then the error is estimated as ``min(‖r‖, ‖r‖²/gap)`` with the gap
-  to the nearest other converged or Ritz value; if that is above ``tol`` the solve is repeated
-  once with τ lowered to match.  gd-gamg (generalised Davidson with an algebraic-multigrid
+* ``krylovschur``, ``gd-gamg`` (``petsc/eigen.py``): SLEPc, for the ``nev`` eigenvalues nearest
+  the end (for λ_min 2d + 1: the 2d-fold lowest shell of a periodic box, which disorder splits
+  into a near-degenerate cluster that a single Ritz value cannot resolve, and one beyond it),
+  stopped on the relative residual τ = sqrt(tol)/2 (the eigenvalue error of a symmetric matrix
+  is about ‖r‖²/gap, and the gap at the bottom is about λ_min); the error is estimated as
+  ``min(‖r‖, ‖r‖²/gap)`` with the gap to the nearest other converged value (not equal to it to rounding);
+  if that is above ``tol``
+  the solve is repeated (up to ``RETRIES`` times, from its last vector) with τ lowered to match,
+  and fails if it still misses.  gd-gamg (generalised Davidson with an algebraic-multigrid
   preconditioner) has iteration counts that do not grow with N: it is the λ_min method for
   large κ.
 
@@ -33,6 +37,11 @@ SLEPC_OPTIONS = {
     "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
 }
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
+#: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
+#: estimate misses the tolerance.
+RETRIES = 4
+#: Converged values closer than this (relative) are one degenerate eigenvalue.
+DEGENERATE = 1e-11
 
 
 @dataclass
@@ -69,7 +78,8 @@ def _user_picks_slepc(name: str, user: dict) -> bool:
 
 
 def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
-                   user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000):
+                   user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
+                   nev: dict | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur`` or ``gd-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached."""
@@ -104,7 +114,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     for name in ("lambda_min", "lambda_max"):
         if methods[name] == "lanczos":
             continue
-        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], user)
+        wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
+        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user)
         if vectors:
             vecs[name] = vector
         else:
@@ -121,28 +132,45 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, user):
-    """One SLEPc solve to the relative error ``tol``: residual tolerance sqrt(tol)/2, error
-    estimate min(‖r‖, ‖r‖²/gap); one repeat with a tighter residual when the estimate misses."""
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
+    """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
+    (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
+    disorder), residual tolerance sqrt(tol)/2, and the error estimate min(‖r‖, ‖r‖²/gap) with
+    the gap to the farthest of them (Kato–Temple for the cluster); one repeat with a tighter
+    residual when the estimate misses ``tol``."""
     residual_tol = max(math.sqrt(tol) / 2.0, 1e-15)
     options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
     options["ncv"] = ncv
     deflation = null_space if name == "lambda_min" else []
-    for attempt in range(2):
-        solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
-                                 case_options={**options, "nev": 2}, user_options=user, return_vector=True)
+    x = None
+    for attempt in range(RETRIES + 1):
+        solve, x_new = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
+                                     case_options={**options, "nev": nev}, user_options=user,
+                                     return_vector=True, initial=x)
+        if x is not None:
+            x.destroy()
+        x = x_new
         rho = solve.residual_norm
-        gap = abs(solve.second_value - solve.value) if np.isfinite(solve.second_value) else math.inf
-        if not np.isfinite(gap):
-            # no second value: the rigorous bound |λ − θ| ≤ ‖r‖ only
-            estimate = rho
-        else:
-            estimate = min(rho, rho * rho / gap)
+        others = np.abs(np.array(solve.converged_values[1:]) - solve.value)
+        # SLEPc's vectors are orthogonal: a value within ‖r‖ is another eigenvalue, not a copy,
+        # unless it is equal to rounding (an exactly degenerate eigenvalue)
+        others = others[others > DEGENERATE * abs(solve.value)]
+        gap = float(others.min()) if len(others) else math.inf
+        # without another value only the rigorous bound |λ − θ| ≤ ‖r‖ is known
+        estimate = rho if not np.isfinite(gap) else min(rho, rho * rho / gap)
         estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
-        if estimate <= tol * abs(solve.value) or attempt == 1 or f"{name}_eps_tol" in user or "eps_tol" in user:
+        if estimate <= tol * abs(solve.value) or f"{name}_eps_tol" in user or "eps_tol" in user:
             break
-        residual_tol = max(residual_tol * math.sqrt(tol * abs(solve.value) / estimate) / 2.0, 1e-15)
-        x.destroy()
+        if attempt == RETRIES or residual_tol <= 1e-15:
+            x.destroy()
+            raise NotConvergedError(
+                f"{name}: {solve.method} reached the relative residual {solve.relative_residual:.1e} but its "
+                f"error estimate {estimate / abs(solve.value):.1e} is still above tol {tol:g} (the eigenvalues "
+                f"near it are not resolved); raise -{name}_eps_nev or loosen solve.tol"
+            )
+        # the residual that would meet tol with this gap (or the rigorous bound), with a margin
+        wanted = math.sqrt(tol * abs(solve.value) * gap) if np.isfinite(gap) else tol * abs(solve.value)
+        residual_tol = max(min(residual_tol / 4.0, 0.5 * wanted / abs(solve.value)), 1e-15)
     relative = estimate / abs(solve.value) if solve.value else math.inf
     extreme = Extreme(
         name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,
