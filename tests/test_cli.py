@@ -138,3 +138,26 @@ def test_non_convergence_fails_and_keeps_the_earlier_results(tmp_path):
     assert "DIVERGED_ITS" in done.stderr and "Traceback" not in done.stderr
     assert (tmp_path / "r.h5").read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == ["case.yaml", "r.h5"]
+
+
+def test_dry_run_prints_the_plan_and_computes_nothing(tmp_path):
+    case = case_file(tmp_path, GOOD)
+    done = sph([str(case), "--output", "r.h5", "--dry-run"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    for word in ("plan: N = 100", "assembly", "lambda_min", "lambda_max", "peak memory", "this machine"):
+        assert word in done.stdout
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_a_run_that_cannot_fit_is_refused_before_any_work(tmp_path):
+    case = case_file(tmp_path, GOOD)
+    assert sph([str(case), "--output", "r.h5"], tmp_path).returncode == 0
+    before = (tmp_path / "r.h5").read_bytes()
+    env_limit = dict(os.environ, SPH_SLEPC_MEMORY_LIMIT="1e6")  # 1 MB: nothing fits
+    cmd = [sys.executable, "-m", "sph_slepc", str(case), "--output", "r.h5"]
+    done = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env_limit)
+    assert done.returncode == 2
+    line = done.stderr.strip()
+    assert len(line.splitlines()) == 1 and "particles" in line and "GiB is available" in line, line
+    assert "Traceback" not in done.stderr and done.stdout == ""
+    assert (tmp_path / "r.h5").read_bytes() == before

@@ -52,3 +52,22 @@ def test_readme_documents_every_key():
             if check is not dict:
                 name = ".".join(filter(None, [prefix.replace("/", "."), key]))
                 assert f"`{name}`" in text, name
+
+
+def test_the_plan_counts_the_non_zeros_of_the_matrix(comm):
+    """The memory plan's non-zeros a row (the support's ball over the particle volume, plus the
+    diagonal) against the assembled rows of a jittered lattice."""
+    import numpy as np
+
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.laplacian import assemble_rows
+    from sph_slepc.particles import Lattice
+    from sph_slepc.plan import nnz_per_row
+
+    for dim, n in ((2, 30), (3, 12)):
+        lat = Lattice(dim, n, jitter=0.2)
+        kernel = make_kernel("wendland-c2", dim, 2.0)
+        N = lat.n_particles
+        x = lat.positions(np.arange(N))
+        rows = assemble_rows(kernel, 1.0, 0, x, x, np.arange(N), N, lat.box)
+        assert rows.nnz / N == pytest.approx(nnz_per_row(dim, kernel.support_radius, 1.0), rel=0.05)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import sys
 
 USAGE = (
-    "usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [PETSc options]\n"
+    "usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [--dry-run] [PETSc options]\n"
     "       python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--json]\n"
     "       python -m sph_slepc compare A.h5 B.h5 [...] [--labels a,b,...] [--output STEM]"
 )
@@ -45,11 +45,11 @@ def _is_option(word: str) -> bool:
         return True
 
 
-def parse_args(argv: list[str]) -> tuple[str, str | None, bool, list[str]]:
-    """(case path, output override, quiet, PETSc arguments)."""
+def parse_args(argv: list[str]) -> tuple[str, str | None, bool, list[str], bool]:
+    """(case path, output override, quiet, PETSc arguments, dry run)."""
     if not argv or argv[0] in ("-h", "--help"):
         raise UsageError(USAGE)
-    case, output, quiet, rest = argv[0], None, False, []
+    case, output, quiet, rest, dry_run = argv[0], None, False, [], False
     i = 1
     while i < len(argv):
         word = argv[i]
@@ -61,11 +61,13 @@ def parse_args(argv: list[str]) -> tuple[str, str | None, bool, list[str]]:
             output, i = word.split("=", 1)[1], i + 1
         elif word == "--quiet":
             quiet, i = True, i + 1
+        elif word == "--dry-run":
+            dry_run, i = True, i + 1
         else:
             rest.append(word)
             i += 1
     split_petsc_options(rest)  # syntax check now, before any heavy work
-    return case, output, quiet, rest
+    return case, output, quiet, rest, dry_run
 
 
 def main(argv: list[str]) -> int:
@@ -78,7 +80,7 @@ def main(argv: list[str]) -> int:
 
         return compare_main(argv[1:])
     try:
-        case_path, output, quiet, petsc_args = parse_args(argv)
+        case_path, output, quiet, petsc_args, dry_run = parse_args(argv)
     except UsageError as exc:
         print(f"sph_slepc: {exc}", file=sys.stderr)
         return 2
@@ -102,6 +104,10 @@ def main(argv: list[str]) -> int:
 
     from .pipeline import NotConvergedError, run_case
     from .results import write_results
+
+    fits = _check_plan(case, comm, dry_run)
+    if dry_run or not fits:
+        return 0 if fits else 2
 
     try:
         results = run_case(case, comm, split_petsc_options(petsc_args), quiet=quiet)
@@ -127,6 +133,40 @@ def main(argv: list[str]) -> int:
                 print(f"eigenmodes for ParaView written to {path}", flush=True)
     comm.Barrier()
     return 0
+
+
+def _check_plan(case, comm, dry_run: bool) -> bool:
+    """Print the plan (``--dry-run``) or refuse, in one line, a run whose estimated memory
+    exceeds what this machine has; True when the run may go on."""
+    from mpi4py import MPI
+
+    from .kernels import make_kernel
+    from .pipeline import lambda_max_method, lambda_min_method
+    from .plan import make_plan, memory_limit
+
+    kernel = make_kernel(case.kernel.name, case.particles.dim, case.kernel.h_over_dr, case.particles.spacing)
+    methods = {"lambda_min": lambda_min_method(case, kernel)[0], "lambda_max": lambda_max_method(case)[0]}
+    plan = make_plan(case, kernel, comm.size, methods)
+    node = comm.Split_type(MPI.COMM_TYPE_SHARED)
+    here, node_rank = node.size, node.rank
+    node.Free()
+    limit = memory_limit()
+    need = plan.memory_per_rank * here
+    too_big = limit is not None and need > limit
+    if dry_run:
+        if comm.rank == 0:
+            print("\n".join(plan.lines()))
+            if limit is not None:
+                print(f"  this machine: {limit / 2**30:.2f} GiB available for {here} rank(s): "
+                      f"{'does not fit' if too_big else 'fits'}")
+        return True
+    refuse = comm.allreduce(bool(too_big and node_rank == 0), op=MPI.LOR)
+    if refuse and comm.rank == 0:
+        print(f"sph_slepc: {case.path}: particles: the run needs about {need / 2**30:.1f} GiB "
+              f"({plan.memory_per_rank / 2**30:.2f} GiB a rank × {here} ranks on this machine, N = "
+              f"{plan.n_particles}) and {limit / 2**30:.1f} GiB is available; use fewer particles or more "
+              f"machines (--dry-run shows the plan)", file=sys.stderr)
+    return not refuse
 
 
 def entry_point() -> None:

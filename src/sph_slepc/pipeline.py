@@ -146,6 +146,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         n_components, labels = connected_components(rows, comm)
     with _timed(timings, "matrix", comm):
         mat = create_matrix(rows, comm)
+    say(f"  connected components: {n_components} in {timings['components']:.3f} s; PETSc matrix "
+        f"({comm.allreduce(rows.nbytes, op=MPI.SUM) / 2**20:.0f} MiB, the rows' own arrays) in {timings['matrix']:.3f} s")
     if n_components > 1:
         say(f"  the neighbour graph has {n_components} connected components: "
             f"{n_components - 1} extra null vectors are deflated as well")

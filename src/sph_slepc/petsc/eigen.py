@@ -43,6 +43,7 @@ class EigenSolve:
     deflation_dim: int
     matrix_size: int
     converged_values: tuple = ()  # every converged eigenvalue, nearest the wanted end first
+    converged_residuals: tuple = ()  # and the residual norm of each
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -132,8 +133,9 @@ def solve_extreme(
         residual.axpy(-value, x)
         res_norm = residual.norm()
         residual.destroy()
-        converged = sorted((complex(eps.getEigenvalue(k)).real for k in range(n_conv)),
-                           reverse=which != "smallest")
+        pairs = sorted(((complex(eps.getEigenvalue(k)).real,
+                         float(eps.computeError(k, SLEPc.EPS.ErrorType.ABSOLUTE))) for k in range(n_conv)),
+                       reverse=which != "smallest")
         ncv = eps.getDimensions()[1]
         st = eps.getST()
         method = f"{eps.getType()}/{st.getType()}"
@@ -154,7 +156,8 @@ def solve_extreme(
             ncv=int(ncv),
             deflation_dim=len(deflation),
             matrix_size=int(n),
-            converged_values=tuple(converged),
+            converged_values=tuple(v for v, _ in pairs),
+            converged_residuals=tuple(r for _, r in pairs),
         )
         if return_vector:
             return solve, x

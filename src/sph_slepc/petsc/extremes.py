@@ -7,10 +7,10 @@ cheapest where it is used, with an error estimate stored beside each value.
 * ``krylovschur``, ``gd-gamg`` (``petsc/eigen.py``): SLEPc, for the ``nev`` eigenvalues nearest
   the end (for λ_min 2d + 1: the 2d-fold lowest shell of a periodic box, which disorder splits
   into a near-degenerate cluster that a single Ritz value cannot resolve, and one beyond it),
-  stopped on the relative residual τ = sqrt(tol)/2 (the eigenvalue error of a symmetric matrix
-  is about ‖r‖²/gap, and the gap at the bottom is about λ_min); the error is estimated as
-  ``min(‖r‖, ‖r‖²/gap)`` with the gap to the nearest other converged value (not equal to it to rounding);
-  if that is above ``tol``
+  stopped on the relative residual τ = sqrt(tol/(2 nev)) (the eigenvalue error of a symmetric
+  matrix is about ‖r‖²/gap, and the gap at the bottom is about λ_min); the error is estimated
+  by ``kato_temple_estimate`` (min(‖r‖, ‖r‖²/gap), the gap to the nearest other converged
+  value); if that is above ``tol``
   the solve is repeated (up to ``RETRIES`` times, from its last vector) with τ lowered to match,
   and fails if it still misses.  gd-gamg (generalised Davidson with an algebraic-multigrid
   preconditioner) has iteration counts that do not grow with N: it is the λ_min method for
@@ -123,6 +123,23 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     return out, vecs
 
 
+def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
+    """(error estimate, gap) of the extreme converged eigenvalue ``values[0]`` (converged values
+    nearest the end first): ``min(ρ, ρ²/gap)`` with the gap to the nearest converged value not
+    equal to it to rounding (an exactly degenerate copy).  ρ alone is rigorous (some eigenvalue
+    is that close); ρ²/gap assumes no eigenvalue nearer than that neighbour was missed, which
+    is why the nearest, not a farther one beyond a cluster, is taken: measured on a
+    Taylor–Green snapshot, Krylov–Schur at a loose residual had converged three of the four
+    values of the top cluster and missed the largest."""
+    theta = values[0] if len(values) else math.nan
+    distances = np.abs(np.asarray(values[1:], dtype=float) - theta)
+    distances = distances[distances > DEGENERATE * abs(theta)]
+    if not len(distances):
+        return float(rho), math.inf
+    gap = float(distances.min())
+    return float(min(rho, rho * rho / gap)), gap
+
+
 def _residual(mat, x, value) -> float:
     r = x.duplicate()
     mat.mult(x, r)
@@ -135,10 +152,9 @@ def _residual(mat, x, value) -> float:
 def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
     """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
-    disorder), residual tolerance sqrt(tol)/2, and the error estimate min(‖r‖, ‖r‖²/gap) with
-    the gap to the farthest of them (Kato–Temple for the cluster); one repeat with a tighter
-    residual when the estimate misses ``tol``."""
-    residual_tol = max(math.sqrt(tol) / 2.0, 1e-15)
+    disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
+    ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``."""
+    residual_tol = max(math.sqrt(tol / (2.0 * nev)), 1e-15)
     options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
     options["ncv"] = ncv
     deflation = null_space if name == "lambda_min" else []
@@ -151,13 +167,7 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
             x.destroy()
         x = x_new
         rho = solve.residual_norm
-        others = np.abs(np.array(solve.converged_values[1:]) - solve.value)
-        # SLEPc's vectors are orthogonal: a value within ‖r‖ is another eigenvalue, not a copy,
-        # unless it is equal to rounding (an exactly degenerate eigenvalue)
-        others = others[others > DEGENERATE * abs(solve.value)]
-        gap = float(others.min()) if len(others) else math.inf
-        # without another value only the rigorous bound |λ − θ| ≤ ‖r‖ is known
-        estimate = rho if not np.isfinite(gap) else min(rho, rho * rho / gap)
+        estimate, gap = kato_temple_estimate(solve.converged_values, rho)
         estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
         if estimate <= tol * abs(solve.value) or f"{name}_eps_tol" in user or "eps_tol" in user:
             break
@@ -168,9 +178,9 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
                 f"error estimate {estimate / abs(solve.value):.1e} is still above tol {tol:g} (the eigenvalues "
                 f"near it are not resolved); raise -{name}_eps_nev or loosen solve.tol"
             )
-        # the residual that would meet tol with this gap (or the rigorous bound), with a margin
-        wanted = math.sqrt(tol * abs(solve.value) * gap) if np.isfinite(gap) else tol * abs(solve.value)
-        residual_tol = max(min(residual_tol / 4.0, 0.5 * wanted / abs(solve.value)), 1e-15)
+        # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
+        scale = math.sqrt(tol * abs(solve.value) / estimate) if np.isfinite(gap) else tol * abs(solve.value) / estimate
+        residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 1e-15)
     relative = estimate / abs(solve.value) if solve.value else math.inf
     extreme = Extreme(
         name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,

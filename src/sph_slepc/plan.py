@@ -1,0 +1,136 @@
+"""The plan of a run before any heavy work: stages, methods, memory and time, from N, the
+kernel's support and the number of ranks (plain Python, no PETSc).
+
+Memory per rank (bytes), with ``z`` the non-zeros a row (the particles within the support of a
+uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
+
+* ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
+* the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
+* the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
+* the largest of the transients that come after it: the connected components (a transposed
+  copy of the own block, ``12 z n``), the SLEPc basis (``2 ncv`` vectors of ``8 n``), GAMG's
+  hierarchy (``GAMG_FACTOR`` × the matrix), the dense spectrum on rank 0 (``16 N²``).
+
+The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
+meant to be within a factor 1.5, to refuse runs that cannot fit instead of being killed.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+BASE = 130e6
+TREE_BYTES = 120.0
+GAMG_FACTOR = 2.5
+#: Assembly rate, non-zeros a second per rank, and matrix-vector product rate (measured here).
+ASSEMBLY_RATE = 6e6
+MATVEC_RATE = 4e8
+
+
+@dataclass
+class Plan:
+    n_particles: int
+    ranks: int
+    nnz_per_row: float
+    stages: list = field(default_factory=list)  # (stage, method or note, seconds)
+    memory_per_rank: float = 0.0  # bytes, peak
+    matrix_per_rank: float = 0.0
+
+    def lines(self) -> list[str]:
+        out = [f"plan: N = {self.n_particles} on {self.ranks} rank{'s' if self.ranks > 1 else ''}, "
+               f"about {self.nnz_per_row:.0f} non-zeros a row, matrix {_size(self.matrix_per_rank)} a rank"]
+        for stage, what, seconds in self.stages:
+            out.append(f"  {stage:<12} {what:<52} ~{_seconds(seconds)}")
+        out.append(f"  peak memory about {_size(self.memory_per_rank)} a rank, "
+                   f"{_size(self.memory_per_rank * self.ranks)} for the {self.ranks} rank(s)")
+        return out
+
+
+def _size(b: float) -> str:
+    return f"{b / 2**30:.2f} GiB" if b >= 2**30 else f"{b / 2**20:.0f} MiB"
+
+
+def _seconds(s: float) -> str:
+    return f"{s:.2g} s" if s < 120 else f"{s / 60:.2g} min"
+
+
+def ball_volume(dim: int, radius: float) -> float:
+    return math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * radius**dim
+
+
+def nnz_per_row(dim: int, support_radius: float, spacing: float) -> float:
+    """Neighbours within the support of a set of number density 1/δr^d, plus the diagonal."""
+    return ball_volume(dim, support_radius / spacing) + 1.0
+
+
+def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
+    """The plan of ``case`` on ``ranks`` ranks with the λ methods ``methods``."""
+    p = case.particles
+    N = p.n_particles
+    z = nnz_per_row(p.dim, kernel.support_radius, p.spacing)
+    n = N / ranks
+    matrix = 12.0 * z * n + 8.0 * n
+    halo_layers = 2.0 * math.ceil(kernel.support_radius / p.spacing)
+    side = max(N ** (1.0 / p.dim), 1.0)
+    halo = min(N, n + halo_layers * N / side)
+    tree = TREE_BYTES * halo
+    transients = [12.0 * z * n]  # components
+    plan = Plan(N, ranks, z, matrix_per_rank=matrix)
+    plan.stages.append(("assembly", "bounded blocks into PETSc's split AIJ arrays", z * n / ASSEMBLY_RATE))
+    plan.stages.append(("components", "neighbour graph, one scatter", z * n / (10 * ASSEMBLY_RATE)))
+    matvec = z * n / MATVEC_RATE
+    if case.solve.extremes:
+        kappa = _kappa(case, kernel)
+        for name in ("lambda_min", "lambda_max"):
+            method = methods[name]
+            ncv = case.solve.lambda_min_ncv if name == "lambda_min" else case.solve.lambda_max_ncv
+            # the top of a perfect lattice is a plateau (about 8 n products, measured); disorder
+            # makes it a peak that converges in a few restarts
+            top = 8.0 * side if p.is_perfect_periodic_lattice else 300.0
+            if method == "lanczos":
+                products = top if name == "lambda_max" else 40.0 * math.sqrt(kappa)
+                transients.append(4 * 8.0 * n)
+            elif method == "gd-gamg":
+                products = 200.0
+                transients.append(GAMG_FACTOR * matrix + 2 * ncv * 8.0 * n)
+            else:
+                products = 10.0 * math.sqrt(kappa) if name == "lambda_min" else top
+                transients.append(2 * ncv * 8.0 * n)
+            plan.stages.append((name, f"{method}, about {products:.0f} products", products * matvec))
+    if case.solve.spectrum == "full":
+        transients.append(16.0 * N * N)
+        plan.stages.append(("spectrum", "dense LAPACK on rank 0", N**3 / 3e9))
+    elif case.solve.spectrum == "density":
+        d = case.solve.density
+        plan.stages.append(("density", f"KPM, {d.moments} moments × {d.vectors} probes", d.moments * d.vectors * matvec))
+    plan.memory_per_rank = BASE + matrix + tree + max(transients)
+    return plan
+
+
+def _kappa(case, kernel) -> float:
+    from .theory import condition_number_eq36
+
+    spacing = case.particles.spacing
+    return condition_number_eq36(kernel, float(max(case.particles.extent)) / spacing, spacing)
+
+
+def available_memory() -> float | None:
+    """MemAvailable of this machine (bytes), or None where /proc/meminfo does not say."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def memory_limit() -> float | None:
+    """The memory this run may use: ``SPH_SLEPC_MEMORY_LIMIT`` (bytes, for tests and shared
+    machines) or the machine's available memory."""
+    value = os.environ.get("SPH_SLEPC_MEMORY_LIMIT")
+    if value:
+        return float(value)
+    return available_memory()
