@@ -36,6 +36,17 @@ class Reporter:
             print(message, flush=True)
 
 
+def _release_freed_memory() -> None:
+    """Give freed heap memory back to the system (glibc keeps the transients of the assembly and
+    the components step otherwise: measured, a copy of the rows' size stayed resident)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
+
+
 @contextmanager
 def _timed(timings: dict, stage: str, comm: MPI.Comm):
     t0 = time.perf_counter()
@@ -142,8 +153,10 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
     say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
 
+    _release_freed_memory()
     with _timed(timings, "components", comm):
         n_components, labels = connected_components(rows, comm)
+    _release_freed_memory()
     with _timed(timings, "matrix", comm):
         mat = create_matrix(rows, comm)
     say(f"  connected components: {n_components} in {timings['components']:.3f} s; PETSc matrix "
@@ -189,6 +202,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
                 nev={"lambda_min": case.solve.lambda_min_nev or 2 * particles.dim + 1,
                      "lambda_max": 2 * particles.dim + 1},
+                log=say,
             )
         results.solves = {k: v.as_dict() for k, v in solves.items()}
         results.lambda_min = solves["lambda_min"].value

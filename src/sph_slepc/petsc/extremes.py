@@ -79,7 +79,7 @@ def _user_picks_slepc(name: str, user: dict) -> bool:
 
 def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
                    user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
-                   nev: dict | None = None):
+                   nev: dict | None = None, log=None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur`` or ``gd-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached."""
@@ -115,7 +115,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         if methods[name] == "lanczos":
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
-        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user)
+        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
+                                           log or (lambda message: None))
         if vectors:
             vecs[name] = vector
         else:
@@ -149,7 +150,7 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
     """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
@@ -169,6 +170,9 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user):
         rho = solve.residual_norm
         estimate, gap = kato_temple_estimate(solve.converged_values, rho)
         estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
+        log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {residual_tol:.1e}: "
+            f"{solve.value:.12g}, relative error estimate {estimate / abs(solve.value):.1e} "
+            f"({solve.iterations} it)")
         if estimate <= tol * abs(solve.value) or f"{name}_eps_tol" in user or "eps_tol" in user:
             break
         if attempt == RETRIES or residual_tol <= 1e-15:
