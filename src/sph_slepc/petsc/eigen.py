@@ -86,11 +86,14 @@ def solve_extreme(
     case_options: dict[str, str] | None = None,
     user_options: dict[str, str] | None = None,
     return_vector: bool = False,
-    initial: PETSc.Vec | None = None,
+    initial: list | None = None,
+    space: list | None = None,
 ):
     """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
     orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
-    ``return_vector``); raises NotConvergedError naming SLEPc's reason."""
+    ``return_vector``), started from the ``initial`` vectors if given; the other converged
+    eigenvectors are appended to ``space`` if given; raises NotConvergedError naming SLEPc's
+    reason."""
     prefix = name + "_"
     n = mat.getSize()[0]
     defaults = {"eps_type": "krylovschur", "eps_tol": repr(float(tol))}
@@ -109,8 +112,8 @@ def solve_extreme(
         eps.setDimensions(nev=nev, ncv=min(room, max(16, 2 * nev, int(defaults.pop("ncv", 16)))))
         if deflation:
             eps.setDeflationSpace(list(deflation))
-        if initial is not None:
-            eps.setInitialSpace([initial])
+        if initial:
+            eps.setInitialSpace(list(initial))
         eps.setOptionsPrefix(prefix)
         with options_in_database(merged_options(prefix, defaults, user_options or {})):
             eps.setFromOptions()
@@ -159,6 +162,11 @@ def solve_extreme(
             converged_values=tuple(v for v, _ in pairs),
             converged_residuals=tuple(r for _, r in pairs),
         )
+        if space is not None:  # the other converged eigenvectors, to start a repeat from
+            for k in range(1, n_conv):
+                y = mat.createVecRight()
+                eps.getEigenvector(k, y)
+                space.append(y)
         if return_vector:
             return solve, x
         x.destroy()

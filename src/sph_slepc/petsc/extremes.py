@@ -11,7 +11,7 @@ cheapest where it is used, with an error estimate stored beside each value.
   matrix is about ‖r‖²/gap, and the gap at the bottom is about λ_min); the error is estimated
   by ``kato_temple_estimate`` (min(‖r‖, ‖r‖²/gap), the gap to the nearest other converged
   value); if that is above ``tol``
-  the solve is repeated (up to ``RETRIES`` times, from its last vector) with τ lowered to match,
+  the solve is repeated (up to ``RETRIES`` times, from its converged vectors) with τ lowered to match,
   and fails if it still misses.  gd-gamg (generalised Davidson with an algebraic-multigrid
   preconditioner) has iteration counts that do not grow with N: it is the λ_min method for
   large κ.
@@ -159,14 +159,14 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
     options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
     options["ncv"] = ncv
     deflation = null_space if name == "lambda_min" else []
-    x = None
+    x, others = None, []
     for attempt in range(RETRIES + 1):
-        solve, x_new = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
-                                     case_options={**options, "nev": nev}, user_options=user,
-                                     return_vector=True, initial=x)
-        if x is not None:
-            x.destroy()
-        x = x_new
+        start, others = ([x] + others if x is not None else []), []
+        solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
+                                 case_options={**options, "nev": nev}, user_options=user,
+                                 return_vector=True, initial=start, space=others)
+        for y in start:
+            y.destroy()
         rho = solve.residual_norm
         estimate, gap = kato_temple_estimate(solve.converged_values, rho)
         estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
@@ -176,7 +176,8 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
         if estimate <= tol * abs(solve.value) or f"{name}_eps_tol" in user or "eps_tol" in user:
             break
         if attempt == RETRIES or residual_tol <= 1e-15:
-            x.destroy()
+            for y in [x, *others]:
+                y.destroy()
             raise NotConvergedError(
                 f"{name}: {solve.method} reached the relative residual {solve.relative_residual:.1e} but its "
                 f"error estimate {estimate / abs(solve.value):.1e} is still above tol {tol:g} (the eigenvalues "
@@ -185,6 +186,8 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
         # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
         scale = math.sqrt(tol * abs(solve.value) / estimate) if np.isfinite(gap) else tol * abs(solve.value) / estimate
         residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 1e-15)
+    for y in others:
+        y.destroy()
     relative = estimate / abs(solve.value) if solve.value else math.inf
     extreme = Extreme(
         name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,
