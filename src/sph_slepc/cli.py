@@ -95,8 +95,8 @@ def main(argv: list[str]) -> int:
 
     try:
         case = load_case(case_path, output)
-        check_output_writable(case)
         check_particles(case)
+        check_output_writable(case)
     except CaseError as exc:
         if comm.rank == 0:
             print(f"sph_slepc: {exc}", file=sys.stderr)

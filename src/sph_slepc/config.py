@@ -8,6 +8,7 @@ relative to the working directory.
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -128,8 +129,8 @@ class _Check:
             v = float(v)
             bad_lo = lo is not None and (v <= lo if lo_open else v < lo)
             bad_hi = hi is not None and (v >= hi if hi_open else v > hi)
-            if bad_lo or bad_hi or v != v:
-                raise ValueError(f"must be a number{_range(lo, hi, lo_open, hi_open)}")
+            if bad_lo or bad_hi or not math.isfinite(v):
+                raise ValueError(f"must be a finite number{_range(lo, hi, lo_open, hi_open)}")
             return v
 
         return check
@@ -164,9 +165,9 @@ class _Check:
     @staticmethod
     def lengths(v):
         if not isinstance(v, list) or not v or not all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in v
+            isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 and math.isfinite(x) for x in v
         ):
-            raise ValueError("must be a list of positive numbers, one per dimension")
+            raise ValueError("must be a list of positive finite numbers, one per dimension")
         return tuple(float(x) for x in v)
 
 

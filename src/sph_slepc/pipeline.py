@@ -96,7 +96,10 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     from .theory import condition_number_eq36
 
     spacing = case.particles.spacing
-    kappa = condition_number_eq36(kernel, float(np.max(case.particles.extent)) / spacing, spacing)
+    longest = float(np.max(case.particles.extent))
+    if not longest > 0.0:  # a single particle, or all at one point
+        return "krylovschur", "the set has no extent"
+    kappa = condition_number_eq36(kernel, longest / spacing, spacing)
     method = "gd-gamg" if kappa > GD_GAMG_ABOVE_KAPPA else "krylovschur"
     return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
 
@@ -226,6 +229,9 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
             results.eigenvalues = full_spectrum(operator)
         say(f"  full spectrum: {len(results.eigenvalues)} eigenvalues by LAPACK in {timings['spectrum']:.3f} s")
         if not case.solve.extremes:  # the extremes of the dense spectrum, past the null space
+            if len(deflation) >= len(results.eigenvalues):
+                raise NotConvergedError(f"no non-zero eigenvalue: all {len(deflation)} eigenvalues belong to the "
+                                        "null space (no particle has a neighbour within the support)")
             results.lambda_min = float(results.eigenvalues[len(deflation)])
             results.lambda_max = float(results.eigenvalues[-1])
             results.condition_number = results.lambda_max / results.lambda_min

@@ -112,7 +112,8 @@ def _kappa(case, kernel) -> float:
     from .theory import condition_number_eq36
 
     spacing = case.particles.spacing
-    return condition_number_eq36(kernel, float(max(case.particles.extent)) / spacing, spacing)
+    longest = float(max(case.particles.extent))
+    return condition_number_eq36(kernel, longest / spacing, spacing) if longest > 0 else 1.0
 
 
 def available_memory() -> float | None:

@@ -40,6 +40,9 @@ WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
 #: estimate misses the tolerance.
 RETRIES = 4
+#: Accuracy floor of a SLEPc eigenvalue in units of ε ‖A‖_∞ (orthogonalised bases: measured
+#: errors of a few ε‖A‖; the Lanczos run's floor is ``lanczos.ROUNDING_FLOOR``).
+SLEPC_FLOOR = 32.0
 #: Converged values closer than this (relative) are one degenerate eigenvalue.
 DEGENERATE = 1e-11
 
@@ -84,6 +87,13 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     ``krylovschur`` or ``gd-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached."""
     user = dict(user_options or {})
+    n = mat.getSize()[0]
+    room = n - len(null_space)
+    if room < 1:
+        raise NotConvergedError(f"no eigenvalue left once {len(null_space)} null vectors are removed "
+                                "(no particle has a neighbour within the support)")
+    if room < 2 * max((nev or {}).values(), default=5) + 2:
+        return _dense_extremes(mat, null_space, tol, vectors)
     methods = {name: ("krylovschur" if m == "lanczos" and _user_picks_slepc(name, user) else m)
                for name, m in methods.items()}
     out, vecs = {}, {}
@@ -141,6 +151,41 @@ def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
     return float(min(rho, rho * rho / gap)), gap
 
 
+def _dense_extremes(mat, null_space, tol, vectors):
+    """Both ends by LAPACK on the gathered matrix, for matrices too small for a Krylov space of
+    the size the iterative solves ask for (the null space is its k smallest eigenvalues)."""
+    from .matrix import gather_dense
+
+    comm = mat.getComm().tompi4py()
+    dense = gather_dense(mat)
+    k = len(null_space)
+    if comm.rank == 0:
+        values, modes = np.linalg.eigh(dense)
+        values, modes = values[k:], modes[:, k:]
+    else:
+        values, modes = None, None
+    values = comm.bcast(values, root=0)
+    modes = comm.bcast(modes if vectors else None, root=0)
+    floor = 256.0 * np.finfo(float).eps * max(abs(values[-1]), np.finfo(float).tiny)
+    out, vecs = {}, {}
+    start, end = mat.getOwnershipRange()
+    for name, index in (("lambda_min", 0), ("lambda_max", len(values) - 1)):
+        value = float(values[index])
+        out[name] = Extreme(
+            name=name, value=value, method="dense/lapack", which=WHICH[name], tol=tol,
+            error_estimate=floor, relative_error_estimate=floor / abs(value), limited_by_rounding=floor > tol * abs(value),
+            iterations=1, matvecs=0, max_it=1, converged_reason="DENSE", n_converged=len(values),
+            residual_norm=floor, relative_residual=floor / abs(value), residual_tol=math.nan,
+            gap=float(abs(values[1] - values[0])) if len(values) > 1 else math.inf, ncv=0,
+            deflation_dim=len(null_space), matrix_size=mat.getSize()[0],
+        )
+        if vectors:
+            x = mat.createVecRight()
+            x.setArray(modes[start:end, index])
+            vecs[name] = x
+    return out, vecs
+
+
 def _residual(mat, x, value) -> float:
     r = x.duplicate()
     mat.mult(x, r)
@@ -155,6 +200,9 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
     ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``."""
+    # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
+    # residual below a few ε‖A‖ is reached
+    floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
     residual_tol = max(math.sqrt(tol / (2.0 * nev)), 1e-15)
     options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
     options["ncv"] = ncv
@@ -169,11 +217,17 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
             y.destroy()
         rho = solve.residual_norm
         estimate, gap = kato_temple_estimate(solve.converged_values, rho)
-        estimate = max(estimate, 256.0 * np.finfo(float).eps * abs(solve.value))
+        estimate = max(estimate, floor)
+        target = max(tol * abs(solve.value), floor)
         log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {residual_tol:.1e}: "
             f"{solve.value:.12g}, relative error estimate {estimate / abs(solve.value):.1e} "
             f"({solve.iterations} it)")
-        if estimate <= tol * abs(solve.value) or f"{name}_eps_tol" in user or "eps_tol" in user:
+        if f"{name}_eps_tol" in user or "eps_tol" in user:
+            if estimate > tol * abs(solve.value):
+                log(f"  warning: {name}: with the command line's -eps_tol its error estimate "
+                    f"{estimate / abs(solve.value):.1e} is above solve.tol {tol:g}")
+            break
+        if estimate <= target:
             break
         if attempt == RETRIES or residual_tol <= 1e-15:
             for y in [x, *others]:
@@ -185,15 +239,16 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
             )
         # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
         scale = math.sqrt(tol * abs(solve.value) / estimate) if np.isfinite(gap) else tol * abs(solve.value) / estimate
-        residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 1e-15)
+        residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(solve.value), 1e-15)
     for y in others:
         y.destroy()
     relative = estimate / abs(solve.value) if solve.value else math.inf
     extreme = Extreme(
         name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,
         error_estimate=float(estimate), relative_error_estimate=float(relative),
-        limited_by_rounding=False, iterations=solve.iterations, matvecs=-1, max_it=solve.max_it,
-        converged_reason=solve.converged_reason, n_converged=solve.n_converged,
+        limited_by_rounding=bool(floor > tol * abs(solve.value)), iterations=solve.iterations, matvecs=-1,
+        max_it=solve.max_it,
+        converged_reason="LIMITED_BY_ROUNDING" if floor > tol * abs(solve.value) else solve.converged_reason, n_converged=solve.n_converged,
         residual_norm=rho, relative_residual=solve.relative_residual, residual_tol=solve.tol,
         gap=float(gap), ncv=solve.ncv, deflation_dim=solve.deflation_dim, matrix_size=solve.matrix_size,
     )
