@@ -9,6 +9,7 @@ relative to the working directory.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 
 import yaml
@@ -84,6 +85,21 @@ class Case:
     def h(self) -> float:
         """Smoothing length h = (h/δr) δr."""
         return self.kernel.h_over_dr * self.particles.spacing
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML as people write numbers: ``1e-10``, ``1E6``, ``.5``, ``-2e+3``, ``5.e-3`` are floats.
+
+    YAML 1.1 (PyYAML) wants a dot and a signed exponent (``1.0e-10``) and reads ``1e-10`` as a
+    string; this resolver, tried after the standard ones, takes every decimal float literal.
+    """
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?$"),
+    list("-+0123456789."),
+)
 
 
 # -- the schema: key -> (checker, default, help).  A default of REQUIRED must be given. -------
@@ -262,7 +278,7 @@ def load_case(path: str, output_override: str | None = None) -> Case:
     except OSError as exc:
         raise CaseError(f"{path}: cannot read the case file ({exc.strerror})") from None
     try:
-        raw = yaml.safe_load(text)
+        raw = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
