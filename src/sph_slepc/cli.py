@@ -14,6 +14,11 @@ USAGE = (
 )
 
 
+#: PETSc error codes that mean a bad option value (exit 2): ARG_WRONG, ARG_OUTOFRANGE,
+#: ARG_INCOMP, ARG_UNKNOWN_TYPE, USER_INPUT.
+PETSC_INPUT_ERRORS = (62, 63, 75, 86, 95)
+
+
 class UsageError(ValueError):
     pass
 
@@ -82,6 +87,7 @@ def main(argv: list[str]) -> int:
 
     petsc4py.init([sys.argv[0]] + petsc_args)
     from mpi4py import MPI
+    from petsc4py import PETSc
 
     comm = MPI.COMM_WORLD
     from .config import CaseError, check_output_writable, check_particles, load_case
@@ -104,6 +110,12 @@ def main(argv: list[str]) -> int:
         if comm.rank == 0:
             print(f"sph_slepc: {case.path}: {exc}; no results written", file=sys.stderr)
         return 1
+    except PETSc.Error as exc:  # e.g. -eps_type nonsense: PETSc's own last line, not a traceback
+        if comm.rank == 0:
+            why = [line.lstrip("[0123456789] ") for line in str(exc).splitlines()[1:] if line.strip()]
+            print(f"sph_slepc: {case.path}: PETSc/SLEPc error {exc.ierr}: {why[-1] if why else exc}; "
+                  "no results written", file=sys.stderr)
+        return 2 if exc.ierr in PETSC_INPUT_ERRORS else 1
     if comm.rank == 0:
         write_results(results, case.output.file)
         if not quiet:
