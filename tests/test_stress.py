@@ -38,3 +38,60 @@ def test_a_number_out_of_range_is_refused_naming_key_allowed_and_given(tmp_path)
     message = str(err.value)
     assert str(path) in message and "particles.jitter" in message and "[0.0, 0.5)" in message
     assert "-2000.0" in message and "\n" not in message
+
+
+# -- the probes of sph_slepc.stress ------------------------------------------------------------
+from sph_slepc import stress  # noqa: E402
+
+IN_PROCESS = [s for s in stress.PROBES if not s.cli]
+COMMAND_LINE = [s for s in stress.PROBES if s.cli]
+
+
+@pytest.fixture(scope="module")
+def ctx(comm):
+    context = stress.Context(comm, quick=True)
+    yield context
+    context.close()
+
+
+def _unexpected(spec, rows):
+    for row in rows:
+        if row.status != stress.PASS:
+            row.known = stress.known_defect(spec.name, row.case)
+    return [f"{r.status}: {r.case}: expected {r.expected}; observed {r.observed}"
+            for r in rows if r.status != stress.PASS and not r.known]
+
+
+@pytest.mark.parametrize("spec", IN_PROCESS, ids=lambda s: s.name)
+def test_probe(ctx, comm, spec):
+    """Every row passes, or fails for a known defect of the code being rewritten (listed in
+    stress.KNOWN_DEFECTS and in the table); the rows are the same on every rank."""
+    rows = spec.fn(ctx)
+    assert rows
+    assert not _unexpected(spec, rows)
+    statuses = [(r.case, r.status) for r in rows]
+    assert comm.bcast(statuses, root=0) == statuses
+
+
+@pytest.mark.skipif(not SERIAL, reason="subprocess probes run in the serial pass only")
+@pytest.mark.parametrize("spec", COMMAND_LINE, ids=lambda s: s.name)
+def test_command_line_probe(ctx, spec):
+    rows = spec.fn(ctx)
+    assert rows
+    assert not _unexpected(spec, rows)
+
+
+def test_the_stress_command_writes_its_tables(tmp_path, comm):
+    import json
+
+    from sph_slepc.cli import main
+
+    status = main(["stress", "--quick", "--only", "perfect lattice", "--output", str(tmp_path)])
+    assert status == 0
+    if comm.rank == 0:
+        table = (tmp_path / "stress.md").read_text()
+        assert "| scale | δr from 1e-8 to 1e8, perfect lattice |" in table and "| FAIL" not in table
+        data = json.loads((tmp_path / "stress.json").read_text())
+        assert data["summary"]["pass"] == len(data["rows"]) == 5
+        assert {"family", "probe", "case", "expected", "observed", "status"} <= set(data["rows"][0])
+    comm.Barrier()

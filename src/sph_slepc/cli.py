@@ -10,7 +10,8 @@ import sys
 
 USAGE = (
     "usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [PETSc options]\n"
-    "       python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--json]"
+    "       python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--json]\n"
+    "       python -m sph_slepc stress [--quick] [--output DIR]"
 )
 
 
@@ -77,6 +78,10 @@ def main(argv: list[str]) -> int:
         from .theory_cli import main as theory_main
 
         return theory_main(argv[1:])
+    if argv and argv[0] == "stress":
+        from .stress import main as stress_main
+
+        return stress_main(argv[1:])
     try:
         case_path, output, quiet, petsc_args = parse_args(argv)
     except UsageError as exc:
