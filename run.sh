@@ -3,6 +3,7 @@
 #   ./run.sh CASE.yaml [-n RANKS] [-- PETSC_OPTIONS...]   run a case under mpiexec (2 ranks by default)
 #   ./run.sh test [PYTEST_ARGS...]                        the test suite, serial and with 2 ranks
 #   ./run.sh theory --dim D --n N --kernel NAME --h-over-dr H [--json]
+#   ./run.sh stress [--quick] [--output DIR]              the stress suite (table in results/stress/)
 #   ./run.sh python ARGS...                               the environment's Python (benchmarks, scripts)
 # Set-up (idempotent, skipped when done): Debian's PETSc/SLEPc/mpi4py and OpenBLAS, a virtual
 # environment .venv beside this script made from Debian's Python with the system site packages,
@@ -110,11 +111,12 @@ run_case() {
     exec mpiexec -n "$ranks" python -m sph_slepc "$case" "${petsc[@]}"
 }
 
-[ $# -ge 1 ] || { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 setup
 case "$1" in
     test) shift; run_tests "$@" ;;
     theory) exec python -m sph_slepc "$@" ;;
+    stress) exec python -m sph_slepc "$@" ;;
     python) shift; exec python "$@" ;;
     setup) ;;
     *) [ -f "$1" ] || die "$1: no such case file (usage: ./run.sh CASE.yaml [-n RANKS] [-- PETSc options])"
