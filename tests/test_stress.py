@@ -20,14 +20,17 @@ SERIAL = int(os.environ.get("OMPI_COMM_WORLD_SIZE", os.environ.get("PMI_SIZE", "
     ("kernel: {h_over_dr: 1.5E+0}", "h_over_dr", 1.5),
     ("particles: {kind: lattice, dim: 1, n: 4, spacing: 1e-3}", "spacing", 1e-3),
     ("particles: {kind: lattice, dim: 1, n: 4, jitter: 2e-1}", "jitter", 0.2),
+    ("particles: {kind: lattice, dim: 1, n: 1e1}", "n", 10),
+    ("solve: {spectrum: density, density: {moments: 1E3, vectors: 2.5e1}}", "moments", 1000),
 ])
 def test_numbers_as_people_write_them_are_numbers(tmp_path, text, key, value):
     path = tmp_path / "case.yaml"
     path.write_text("particles: {kind: lattice, dim: 1, n: 4}\n" * ("particles" not in text) + text + "\n")
     case = load_case(str(path))
     got = {"tol": case.solve.tol, "h_over_dr": case.kernel.h_over_dr,
-           "spacing": case.particles.spacing, "jitter": case.particles.jitter}[key]
-    assert got == value and isinstance(got, float)
+           "spacing": case.particles.spacing, "jitter": case.particles.jitter,
+           "n": case.particles.n, "moments": case.solve.density.moments}[key]
+    assert got == value and type(got) is type(value)
 
 
 def test_a_number_out_of_range_is_refused_naming_key_allowed_and_given(tmp_path):
@@ -37,7 +40,7 @@ def test_a_number_out_of_range_is_refused_naming_key_allowed_and_given(tmp_path)
         load_case(str(path))
     message = str(err.value)
     assert str(path) in message and "particles.jitter" in message and "[0.0, 0.5)" in message
-    assert "-2000.0" in message and "\n" not in message
+    assert "-2000" in message and "\n" not in message
 
 
 # -- the probes of sph_slepc.stress ------------------------------------------------------------

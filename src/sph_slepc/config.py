@@ -88,11 +88,20 @@ class Case:
 
 
 class _Loader(yaml.SafeLoader):
-    """YAML as people write numbers: ``1e-10``, ``1E6``, ``.5``, ``-2e+3``, ``5.e-3`` are floats.
+    """YAML as people write numbers: ``1e-10``, ``.5``, ``-2e+3``, ``5.e-3`` are floats, and
+    ``1E6`` or ``2.5e3`` (exponent notation of a whole number) are integers, so that they are
+    numbers in every numeric key, integer keys included.
 
     YAML 1.1 (PyYAML) wants a dot and a signed exponent (``1.0e-10``) and reads ``1e-10`` as a
     string; this resolver, tried after the standard ones, takes every decimal float literal.
     """
+
+    def construct_yaml_float(self, node):
+        value = super().construct_yaml_float(node)
+        text = str(node.value)
+        if ("e" in text or "E" in text) and value.is_integer() and abs(value) < 2.0**53:
+            return int(value)
+        return value
 
 
 _Loader.add_implicit_resolver(
@@ -100,6 +109,7 @@ _Loader.add_implicit_resolver(
     re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?$"),
     list("-+0123456789."),
 )
+_Loader.add_constructor("tag:yaml.org,2002:float", _Loader.construct_yaml_float)
 
 
 # -- the schema: key -> (checker, default, help).  A default of REQUIRED must be given. -------

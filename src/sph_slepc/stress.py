@@ -58,7 +58,10 @@ KNOWN_DEFECTS = {
     ],
     "no neighbours at all": [("spectrum only", "IndexError in the pipeline (eigenvalues[len(deflation)])")],
     "hostile solver settings": [("-eps_tol 1e-20", "accepted, reported CONVERGED_TOL at tol 1e-20, file overwritten")],
-    "refusals": [("spacing: .inf", "the schema accepts spacing: .inf (the number check refuses NaN, not ±inf)")],
+    "refusals": [
+        ("spacing: .inf", "the schema accepts spacing: .inf (the number check refuses NaN, not ±inf)"),
+        ("box: [4, .inf]", "the schema accepts an infinite box length"),
+    ],
 }
 
 
@@ -776,31 +779,33 @@ def probe_hostile_solver(ctx):
 def probe_numbers(ctx):
     family, name = "bad input", probe_numbers.probe_name
     folder = _folder(ctx, "numbers")
-    text = ("particles: {kind: lattice, dim: 2, n: 10, spacing: 1E-3, jitter: .1}\n"
-            "kernel: {h_over_dr: 2e0}\nsolve: {tol: 1e-9}\noutput: {plots: false}\n")
+    text = ("particles: {kind: lattice, dim: 2, n: 1e1, spacing: 1E-3, jitter: .1}\n"
+            "kernel: {h_over_dr: 2e0}\nsolve: {tol: 1e-9, density: {moments: 1E2}}\noutput: {plots: false}\n")
     case = _write(folder, "case.yaml", text=text)
     done = _cli([case, "--output", "r.h5", "--quiet"], folder)
-    expected = "runs (exit 0): spacing 0.001, jitter 0.1, h/δr 2, tol 1e-9 as numbers"
+    expected = "runs (exit 0): n 10, spacing 0.001, jitter 0.1, h/δr 2, tol 1e-9, moments 100 as numbers"
     if done.returncode != 0:
-        return [_row(family, name, "spacing: 1E-3, jitter: .1, h_over_dr: 2e0, tol: 1e-9", expected,
+        return [_row(family, name, "n: 1e1, spacing: 1E-3, jitter: .1, h_over_dr: 2e0, tol: 1e-9, moments: 1E2", expected,
                      f"exit {done.returncode}: {_stderr_line(done)[1]}", False)]
     r = _read_h5(os.path.join(folder, "r.h5"))
-    got = (r["spacing"], r["h_over_dr"], r["solver"]["lambda_min"]["tol"])
-    return [_row(family, name, "spacing: 1E-3, jitter: .1, h_over_dr: 2e0, tol: 1e-9", expected,
-                 f"exit 0; spacing {got[0]:g}, h/δr {got[1]:g}, tol {got[2]:g}", got == (1e-3, 2.0, 1e-9))]
+    got = (r["n_particles"], r["spacing"], r["h_over_dr"], r["solver"]["lambda_min"]["tol"])
+    return [_row(family, name, "n: 1e1, spacing: 1E-3, jitter: .1, h_over_dr: 2e0, tol: 1e-9, moments: 1E2", expected,
+                 f"exit 0; N {got[0]}, spacing {got[1]:g}, h/δr {got[2]:g}, tol {got[3]:g}", got == (100, 1e-3, 2.0, 1e-9))]
 
 
 #: (what is written, the key, words of what is allowed, the value as given)
 REFUSALS = [
-    ("particles: {kind: lattice, dim: 2, n: 10, jitter: -2e+3}", "particles.jitter", "[0.0, 0.5)", "-2000.0"),
+    ("particles: {kind: lattice, dim: 2, n: 10, jitter: -2e+3}", "particles.jitter", "[0.0, 0.5)", "-2000"),
     ("particles: {kind: lattice, dim: 2, n: 10}\nsolve: {tol: 1e-20}", "solve.tol", "[1e-15, 0.01]", "1e-20"),
-    ("particles: {kind: lattice, dim: 2, n: 10}\nkernel: {h_over_dr: 1E3}", "kernel.h_over_dr", "(0, 20]", "1000.0"),
-    ("particles: {kind: lattice, dim: 2, n: 1e2}", "particles.n", "integer", "100.0"),
+    ("particles: {kind: lattice, dim: 2, n: 10}\nkernel: {h_over_dr: 1E3}", "kernel.h_over_dr", "(0, 20]", "1000"),
+    ("particles: {kind: lattice, dim: 2, n: 2.5}", "particles.n", "integer", "2.5"),
     ("particles: {kind: lattice, dim: 2, n: 10, spacing: 0}", "particles.spacing", "> 0", "0"),
     ("particles: {kind: lattice, dim: 2, n: 10, spacing: .nan}", "particles.spacing", "> 0", "nan"),
     ("particles: {kind: lattice, dim: 2, n: 10, spacing: .inf}", "particles.spacing", "> 0", "inf"),
     ("particles: {kind: lattice, dim: two, n: 10}", "particles.dim", "[1, 3]", "two"),
     ("particles: {kind: lattice, dim: 2, n: 10}\nsolve: {tol: 1e-3x}", "solve.tol", "number", "1e-3x"),
+    ("particles: {kind: file, path: POINTS, dim: 2, spacing: 1, box: [4, .nan]}", "particles.box", "positive", "nan"),
+    ("particles: {kind: file, path: POINTS, dim: 2, spacing: 1, box: [4, .inf]}", "particles.box", "positive", "inf"),
 ]
 
 
@@ -810,11 +815,15 @@ def probe_refusals(ctx):
     rows = []
     for text, key, allowed, given in REFUSALS:
         folder = _folder(ctx, "refusal")
+        inputs = {"case.yaml"}
+        if "POINTS" in text:
+            inputs.add(os.path.basename(_point_file(_LocalCtx(folder), _block(4))))
+            text = text.replace("POINTS", sorted(inputs - {"case.yaml"})[0])
         case = _write(folder, "case.yaml", text=text + "\noutput: {plots: false}\n")
         done = _cli([case], folder)
         one, line = _stderr_line(done)
         named = all(w in line for w in (case, key, allowed, given))
-        written = _files_written(folder, {"case.yaml"})
+        written = _files_written(folder, inputs)
         ok = done.returncode == 2 and one and named and not written
         rows.append(_row(family, name, text.replace("\n", "; "),
                          f"exit 2; one line naming the file, {key}, {allowed}, {given}; nothing written",
