@@ -114,8 +114,8 @@ class Context:
     """What a probe needs: ``comm`` (in-process probes are collective over it), ``quick`` (the
     fast sizes) and a folder every rank sees (``path(name)``)."""
 
-    def __init__(self, comm, quick: bool = True, folder: str | None = None):
-        self.comm, self.quick = comm, quick
+    def __init__(self, comm, quick: bool = True, folder: str | None = None, sizes: dict | None = None):
+        self.comm, self.quick, self.sizes = comm, quick, dict(sizes or {})
         own = folder is None
         if own:
             folder = tempfile.mkdtemp(prefix="sph-stress-") if comm.rank == 0 else None
@@ -380,15 +380,24 @@ def _kappa_rows(ctx, family, name, dim, sizes, tol=1e-10):
     return rows
 
 
+#: Sizes of the large-κ probes (``Context(sizes={"chain": [...], "grid": [...]})`` overrides).
+CHAIN_SIZES = {"quick": (300, 1000), "heavy": (300, 1000, 3000, 10000, 100000)}
+GRID_SIZES = {"quick": (40,), "heavy": (40, 100, 200, 300)}
+
+
 @_probe("large κ", "large κ, 1-D chain")
 def probe_large_kappa_1d(ctx):
-    sizes = (300, 1000) if ctx.quick else (300, 1000, 3000, 10000, 100000)
-    return _kappa_rows(ctx, "large κ", probe_large_kappa_1d.probe_name, 1, sizes)
+    sizes = ctx.sizes.get("chain", CHAIN_SIZES["quick" if ctx.quick else "heavy"])
+    rows = _kappa_rows(ctx, "large κ", probe_large_kappa_1d.probe_name, 1, sizes)
+    if not ctx.quick:  # a loose tolerance tells precision from convergence
+        rows += _kappa_rows(ctx, "large κ", probe_large_kappa_1d.probe_name, 1,
+                            [n for n in sizes if 1000 <= n <= 10000], tol=1e-6)
+    return rows
 
 
 @_probe("large κ", "large κ, 2-D lattice")
 def probe_large_kappa_2d(ctx):
-    sizes = (40,) if ctx.quick else (40, 100, 200)
+    sizes = ctx.sizes.get("grid", GRID_SIZES["quick" if ctx.quick else "heavy"])
     return _kappa_rows(ctx, "large κ", probe_large_kappa_2d.probe_name, 2, sizes)
 
 
@@ -967,10 +976,10 @@ def probe_interrupt(ctx):
 # ------------------------------------------------------------------------------------------
 # running and reporting
 # ------------------------------------------------------------------------------------------
-def run_probes(comm, quick=True, cli=True, only=None, progress=None) -> list[Outcome]:
+def run_probes(comm, quick=True, cli=True, only=None, progress=None, sizes=None) -> list[Outcome]:
     """Run every probe (``only``: words a probe's name or family must contain); command-line
     probes on rank 0 when ``cli``.  Returns the rows (the same on every rank)."""
-    ctx = Context(comm, quick)
+    ctx = Context(comm, quick, sizes=sizes)
     rows: list[Outcome] = []
     try:
         for spec in PROBES:
@@ -1059,21 +1068,31 @@ def main(argv: list[str]) -> int:
 
     comm = MPI.COMM_WORLD
 
-    def progress(spec, got, dt):
-        s = summary(got)
-        print(f"  {spec.family:15s} {spec.name:52s} {s[PASS]} pass, {s[FAIL]} FAIL, {s[NOT_YET]} not yet "
-              f"({dt:.1f} s)", flush=True)
-
-    t0 = time.perf_counter()
     only = [w.strip() for w in args.only.split(",") if w.strip()]
-    rows = run_probes(comm, quick=args.quick, cli=True, only=only, progress=progress)
+    return run_and_report(comm, args.quick, args.output, only)
+
+
+def progress(spec, got, dt):
+    """Print one line per probe (rank 0)."""
+    s = summary(got)
+    print(f"  {spec.family:15s} {spec.name:52s} {s[PASS]} pass, {s[FAIL]} FAIL, {s[NOT_YET]} not yet "
+          f"({dt:.1f} s)", flush=True)
+
+
+def run_and_report(comm, quick, output, only=None, sizes=None, table=False) -> int:
+    """Run the probes, write the tables to ``output``, print the rows that did not pass (the
+    whole table with ``table``); 1 if a failure is not a known defect, else 0."""
+    t0 = time.perf_counter()
+    rows = run_probes(comm, quick=quick, cli=True, only=only, progress=progress, sizes=sizes)
     s = summary(rows)
     if comm.rank == 0:
         from . import __version__
 
-        meta = {"quick": args.quick, "ranks": comm.size, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        meta = {"quick": quick, "ranks": comm.size, "sizes": sizes or {}, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
                 "seconds": round(time.perf_counter() - t0, 1), "sph_slepc_version": __version__}
-        md, js = write_tables(rows, args.output, meta)
+        md, js = write_tables(rows, output, meta)
+        if table:
+            print(markdown(rows), flush=True)
         for r in rows:
             if r.status != PASS:
                 print(f"{r.status}{' (known)' if r.known else ''}: {r.probe}: {r.case}: {r.observed}", flush=True)
