@@ -138,7 +138,9 @@ class Context:
     def on_root(self, fn):
         """``fn()`` on rank 0, its value broadcast."""
         value = fn() if self.comm.rank == 0 else None
-        self.comm.Barrier()
+        request = self.comm.Ibarrier()  # the others wait without spinning a core
+        while not request.Test():
+            time.sleep(0.01)
         return self.comm.bcast(value, root=0)
 
 
@@ -593,6 +595,18 @@ def probe_support_vs_box(ctx):
         err = _rel(r.results.condition_number, exact[-1] / exact[1])
         rows.append(_row(family, name, case, expected, f"spectrum to {dev:.0e}·λ_max, κ error {err:.1e}",
                          dev <= 1e-10 and err <= 1e-10))
+    for m in (3, 5):  # the same through a particle file with a box (another neighbour search)
+        exact = _exact(2, m)
+        r = _run(ctx, _file_case(ctx, _block(m), box=(m, m), solve={"spectrum": "full"}))
+        case = f"file: {m}×{m} points in a {m}×{m} box, support 4 δr > {'box' if 4 > m else 'half box'}"
+        expected = f"spectrum = (20), κ = {exact[-1] / exact[1]:.12g} to 1e-10"
+        if r.error:
+            rows.append(_row(family, name, case, expected, r.failed, False))
+            continue
+        dev = float(np.max(np.abs(r.results.eigenvalues - exact))) / exact[-1]
+        err = _rel(r.results.condition_number, exact[-1] / exact[1])
+        rows.append(_row(family, name, case, expected, f"spectrum to {dev:.0e}·λ_max, κ error {err:.1e}",
+                         dev <= 1e-10 and err <= 1e-10))
     return rows
 
 
@@ -696,8 +710,16 @@ def probe_repeat(ctx):
 # ------------------------------------------------------------------------------------------
 # the command line: exit codes, messages, files (rank 0, subprocesses)
 # ------------------------------------------------------------------------------------------
+#: Variables by which Open MPI / PMIx tell a process it is a rank of a running job: a command
+#: launched from inside ``mpiexec`` must not inherit them (it would try to join that job).
+_JOB_VARIABLES = ("PMIX_", "PMI_", "OMPI_COMM_WORLD", "OMPI_UNIVERSE", "OMPI_FILE_LOCATION", "OMPI_COMMAND",
+                  "OMPI_APP_CTX", "OMPI_NUM_APP_CTX", "OMPI_FIRST_RANKS", "OMPI_MCA_ess", "OMPI_MCA_orte_",
+                  "OMPI_MCA_pmix", "OMPI_MCA_initial_wdir", "OMPI_MCA_shmem_RUNTIME")
+
+
 def _env() -> dict:
-    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+    env = {k: v for k, v in os.environ.items() if not k.startswith(_JOB_VARIABLES)}
+    return dict(env, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
                 OMPI_MCA_rmaps_base_oversubscribe="1", OMPI_MCA_btl_vader_single_copy_mechanism="none",
                 OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
 
