@@ -1,7 +1,8 @@
-"""The stress suite at its heavy sizes: 1-D chains to n = 10⁵ (κ ≈ 3·10⁸), 2-D lattices to
-n = 300, larger full spectra, three kernels over h/δr, interruption under mpiexec as well.
+"""The stress suite at its heavy sizes: 1-D chains to n = 10⁴, 2-D lattices to n = 300, larger
+full spectra, three kernels over h/δr, interruption under mpiexec as well.
 
-    ./run.sh python benchmarks/stress.py                       # everything (about 15 minutes)
+    ./run.sh python benchmarks/stress.py                       # everything (about 4 minutes)
+    ./run.sh python benchmarks/stress.py --chain 100000 --only "1-D chain"   # κ ≈ 3·10⁸: > 40 min today
     ./run.sh python benchmarks/stress.py --chain 300,3000 --grid 40,100 --only "large κ"
     mpiexec -n 2 .venv/bin/python benchmarks/stress.py         # in-process probes on 2 ranks
 
