@@ -11,8 +11,14 @@ import sys
 USAGE = (
     "usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [--dry-run] [PETSc options]\n"
     "       python -m sph_slepc theory --dim D --n N --kernel NAME --h-over-dr H [--json]\n"
-    "       python -m sph_slepc compare A.h5 B.h5 [...] [--labels a,b,...] [--output STEM]"
+    "       python -m sph_slepc compare A.h5 B.h5 [...] [--labels a,b,...] [--output STEM]\n"
+    "       python -m sph_slepc stress [--quick] [--output DIR]"
 )
+
+
+#: PETSc error codes that mean a bad option value (exit 2): ARG_WRONG, ARG_OUTOFRANGE,
+#: ARG_INCOMP, ARG_UNKNOWN_TYPE, USER_INPUT.
+PETSC_INPUT_ERRORS = (62, 63, 75, 86, 95)
 
 
 class UsageError(ValueError):
@@ -79,6 +85,10 @@ def main(argv: list[str]) -> int:
         from .report.compare import main as compare_main
 
         return compare_main(argv[1:])
+    if argv and argv[0] == "stress":
+        from .stress import main as stress_main
+
+        return stress_main(argv[1:])
     try:
         case_path, output, quiet, petsc_args, dry_run = parse_args(argv)
     except UsageError as exc:
@@ -89,6 +99,7 @@ def main(argv: list[str]) -> int:
 
     petsc4py.init([sys.argv[0]] + petsc_args)
     from mpi4py import MPI
+    from petsc4py import PETSc
 
     comm = MPI.COMM_WORLD
     from .config import CaseError, check_output_writable, check_particles, load_case
@@ -115,6 +126,12 @@ def main(argv: list[str]) -> int:
         if comm.rank == 0:
             print(f"sph_slepc: {case.path}: {exc}; no results written", file=sys.stderr)
         return 1
+    except PETSc.Error as exc:  # e.g. -eps_type nonsense: PETSc's own last line, not a traceback
+        if comm.rank == 0:
+            why = [line.lstrip("[0123456789] ") for line in str(exc).splitlines()[1:] if line.strip()]
+            print(f"sph_slepc: {case.path}: PETSc/SLEPc error {exc.ierr}: {why[-1] if why else exc}; "
+                  "no results written", file=sys.stderr)
+        return 2 if exc.ierr in PETSC_INPUT_ERRORS else 1
     if comm.rank == 0:
         write_results(results, case.output.file)
         if not quiet:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -101,6 +102,31 @@ class Case:
     def h(self) -> float:
         """Smoothing length h = (h/δr) δr."""
         return self.kernel.h_over_dr * self.particles.spacing
+
+
+class _Loader(yaml.SafeLoader):
+    """YAML as people write numbers: ``1e-10``, ``.5``, ``-2e+3``, ``5.e-3`` are floats, and
+    ``1E6`` or ``2.5e3`` (exponent notation of a whole number) are integers, so that they are
+    numbers in every numeric key, integer keys included.
+
+    YAML 1.1 (PyYAML) wants a dot and a signed exponent (``1.0e-10``) and reads ``1e-10`` as a
+    string; this resolver, tried after the standard ones, takes every decimal float literal.
+    """
+
+    def construct_yaml_float(self, node):
+        value = super().construct_yaml_float(node)
+        text = str(node.value)
+        if ("e" in text or "E" in text) and value.is_integer() and abs(value) < 2.0**53:
+            return int(value)
+        return value
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?$"),
+    list("-+0123456789."),
+)
+_Loader.add_constructor("tag:yaml.org,2002:float", _Loader.construct_yaml_float)
 
 
 # -- the schema: key -> (checker, default, help).  A default of REQUIRED must be given. -------
@@ -308,7 +334,7 @@ def load_case(path: str, output_override: str | None = None) -> Case:
     except OSError as exc:
         raise CaseError(f"{path}: cannot read the case file ({exc.strerror})") from None
     try:
-        raw = yaml.safe_load(text)
+        raw = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
