@@ -120,8 +120,17 @@ def main(argv: list[str]) -> int:
     if dry_run or not fits:
         return 0 if fits else 2
 
+    from .petsc.extremes import SolverOptionError
+
     try:
         results = run_case(case, comm, split_petsc_options(petsc_args), quiet=quiet)
+    except SolverOptionError as exc:
+        if comm.rank == 0:
+            print(f"sph_slepc: {case.path}: {exc}; no results written", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"sph_slepc: {case.path}: interrupted; no results written", file=sys.stderr)
+        return 130
     except NotConvergedError as exc:
         if comm.rank == 0:
             print(f"sph_slepc: {case.path}: {exc}; no results written", file=sys.stderr)

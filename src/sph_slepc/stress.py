@@ -44,24 +44,10 @@ import yaml
 PASS, FAIL, NOT_YET = "pass", "FAIL", "not yet"
 EPS = float(np.finfo(float).eps)
 
-#: Probes that fail today because of defects in code that is being rewritten (the assembly and
-#: the solvers); their rows still say FAIL (with the note), but do not fail the run.
-KNOWN_DEFECTS = {
-    "large κ, 1-D chain": [
-        ("n = ", "λ_max of long 1-D chains stops at DIVERGED_ITS (Krylov–Schur, max_it = max(100, 2N/ncv)); "
-                 "λ_min by gd-gamg at DIVERGED_ITS from n = 10⁴, no warning about precision"),
-    ],
-    "double precision limit": [("", "no warning when tol is below what double precision gives at this κ")],
-    "tiny sets": [
-        ("one particle", "ZeroDivisionError in the Eq. (36) estimate of lambda_min_method (extent 0)"),
-        ("N = 2", "solve_extreme asks SLEPc for ncv = 1 (< nev + 1) when one eigenvalue is left"),
-    ],
-    "no neighbours at all": [("spectrum only", "IndexError in the pipeline (eigenvalues[len(deflation)])")],
-    "hostile solver settings": [("-eps_tol 1e-20", "accepted, reported CONVERGED_TOL at tol 1e-20, file overwritten")],
-    "refusals": [
-        ("spacing: .inf", "the schema accepts spacing: .inf (the number check refuses NaN, not ±inf)"),
-        ("box: [4, .inf]", "the schema accepts an infinite box length"),
-    ],
+#: Probes that fail because of a known defect; their rows still say FAIL (with the note), but do
+#: not fail the run.
+KNOWN_DEFECTS: dict = {
+    # probe name -> [(words in the case, note)]; empty: every defect the suite found is fixed
 }
 
 
@@ -548,6 +534,11 @@ def probe_coincident(ctx):
         for box in (None, (6.0, 6.0)):
             r = _run(ctx, _file_case(ctx, x, box=box, solve={"spectrum": "full"}))
             case = f"6×6 {'periodic' if box else 'free'} + a copy of particle 0 at distance {offset:g} δr"
+            if offset == 0.0:  # two particles at one place are no SPH set: the reader refuses them
+                said = _one_line(r.error) if r.error is not None else "accepted"
+                ok = r.error is not None and "same position" in str(r.error) and len(str(r.error).splitlines()) == 1
+                rows.append(_row(family, name, case, "a one-line error naming the two particles", said, ok))
+                continue
             rows.append(_compare_dense(family, name, case, r, _dense_of_points(x, box=box)))
     return rows
 

@@ -47,6 +47,10 @@ SLEPC_FLOOR = 32.0
 DEGENERATE = 1e-11
 
 
+class SolverOptionError(ValueError):
+    """A command-line solver option that cannot be honoured (bad input: exit 2)."""
+
+
 @dataclass
 class Extreme:
     """One extreme eigenvalue, how it was found and how accurate it is."""
@@ -204,6 +208,17 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
     # residual below a few ε‖A‖ is reached
     floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
     residual_tol = max(math.sqrt(tol / (2.0 * nev)), 1e-15)
+    for key in (f"{name}_eps_tol", "eps_tol"):
+        if key in user:
+            try:
+                asked = float(user[key])
+            except ValueError:
+                break  # PETSc itself names a value that is not a number
+            if asked < 4.0 * np.finfo(float).eps:
+                raise SolverOptionError(
+                    f"-{key} {user[key]}: a relative residual below 4 ε = {4 * np.finfo(float).eps:.1e} cannot be "
+                    "reached in double precision (solve.tol names the eigenvalue error wanted instead)")
+            break
     options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
     options["ncv"] = ncv
     deflation = null_space if name == "lambda_min" else []

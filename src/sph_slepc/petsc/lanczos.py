@@ -195,7 +195,8 @@ def lanczos_extremes(
             alphas.append(alpha)
             betas.append(beta)
             steps += 1
-            exhausted = beta == 0.0 or steps >= n  # T_j holds the whole spectrum
+            exhausted = beta == 0.0  # an invariant subspace: T_j holds its spectrum exactly (without
+            # reorthogonalisation, n steps do not give the whole spectrum: only β = 0 proves it)
             if steps < next_check and not exhausted and steps < max_steps:
                 continue
             next_check = steps + max(10, steps // 20)
