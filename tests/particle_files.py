@@ -3,10 +3,10 @@ HDF5 and npz output, VTU/VTK/XDMF through meshio, legacy VTK POLYDATA, VTP, CSV;
 per-particle volumes, the reference for the assembly."""
 from __future__ import annotations
 
-import itertools
-import math
 
 import numpy as np
+
+from sph_slepc.reference import dense_symmetrised  # noqa: F401  (re-exported for the tests)
 
 AXES = ("x", "y", "z")
 
@@ -169,27 +169,3 @@ def write_all(folder, x: np.ndarray, fields: dict) -> dict:
     return {k: str(v) for k, v in paths.items()}
 
 
-def dense_symmetrised(kernel, positions, volumes, box=None) -> tuple[np.ndarray, np.ndarray]:
-    """(−L = D − G diag(V), S = D − V^½ G V^½) with G_ab = −2 w'(r_ab)/r_ab summed over the
-    periodic images and D_a = Σ_b G_ab V_b: Eq. (1) without the constant-volume assumption, and
-    its symmetric similar matrix S = V^½ (−L) V^-½."""
-    x = np.asarray(positions, dtype=float)
-    V = np.asarray(volumes, dtype=float)
-    n, dim = x.shape
-    R = kernel.support_radius
-    if box is None:
-        shifts = np.zeros((1, dim))
-    else:
-        box = np.asarray(box, dtype=float)
-        reach = [int(math.ceil(R / L)) for L in box]
-        shifts = np.array(list(itertools.product(*[range(-m, m + 1) for m in reach]))) * box
-    G = np.zeros((n, n))
-    for s in shifts:
-        d = x[:, None, :] - x[None, :, :] + s
-        r = np.sqrt((d * d).sum(-1))
-        g = np.where(r < R, -2.0 * kernel.dw_over_r(r), 0.0)
-        np.fill_diagonal(g, 0.0)
-        G += g
-    D = np.diag(G @ V)
-    root = np.sqrt(V)
-    return D - G * V[None, :], D - root[:, None] * G * root[None, :]

@@ -275,7 +275,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
         "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos)"),
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
-        "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
+        "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1 on perfect lattices, else 2)"),
         "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),

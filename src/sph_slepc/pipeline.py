@@ -104,6 +104,13 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     return method, f"κ ≈ {kappa:.3g} by Eq. (36) ({'above' if method == 'gd-gamg' else 'below'} {GD_GAMG_ABOVE_KAPPA:g})"
 
 
+def lambda_min_nev(particles) -> int:
+    """Eigenvalues the SLEPc λ_min solve converges: on a perfect periodic lattice 2d + 1 (the
+    2d-fold lowest shell and one beyond it, whose distance is the gap of the error estimate);
+    elsewhere 2 (disorder splits the shell, and the nearest other value is the gap)."""
+    return 2 * particles.dim + 1 if particles.is_perfect_periodic_lattice else 2
+
+
 def lambda_max_method(case: Case) -> tuple[str, str]:
     """λ_max: ``auto`` is the unrestarted Lanczos run on a perfect periodic lattice (the top of
     its spectrum is a plateau of exactly degenerate or well-resolved values, where Ritz values
@@ -203,7 +210,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 operator, deflation, case.solve.tol, methods,
                 {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
-                nev={"lambda_min": case.solve.lambda_min_nev or 2 * particles.dim + 1,
+                nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles),
                      "lambda_max": 2 * particles.dim + 1},
                 log=say,
             )

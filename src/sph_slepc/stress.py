@@ -218,26 +218,7 @@ def _warned(said: str) -> bool:
 # ------------------------------------------------------------------------------------------
 # independent references
 # ------------------------------------------------------------------------------------------
-def dense_minus_laplacian(kernel, positions, volume, box=None) -> np.ndarray:
-    """-L of Eqs. (1)-(2) by brute force over all pairs and all periodic images (no neighbour
-    search, no sparse assembly)."""
-    x = np.asarray(positions, dtype=float)
-    n, dim = x.shape
-    R = kernel.support_radius
-    if box is None:
-        shifts = np.zeros((1, dim))
-    else:
-        box = np.asarray(box, dtype=float)
-        reach = [int(math.ceil(R / L)) + 1 for L in box]
-        shifts = np.array(list(itertools.product(*[range(-m, m + 1) for m in reach]))) * box
-    W = np.zeros((n, n))
-    for s in shifts:
-        d = x[:, None, :] - x[None, :, :] + s
-        r = np.sqrt((d * d).sum(-1))
-        w = np.where(r < R, -2.0 * volume * kernel.dw_over_r(r), 0.0)
-        np.fill_diagonal(w, 0.0)  # a particle's own images cancel in -L
-        W += w
-    return np.diag(W.sum(1)) - W
+from .reference import dense_minus_laplacian  # noqa: E402  (all pairs, all images)
 
 
 @dataclass

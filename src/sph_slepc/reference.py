@@ -1,0 +1,47 @@
+"""Dense brute-force references for the tests and the stress suite (plain NumPy, small N):
+-L of Eqs. (1)-(2) summed over all pairs and every periodic image, with no neighbour search
+and no sparse assembly, so that it checks those independently."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+
+def _pair_sums(kernel, x: np.ndarray, box) -> np.ndarray:
+    """G_ab = Σ_images −2 w'(r)/r for a ≠ b (a particle's own images cancel in −L)."""
+    n, dim = x.shape
+    R = kernel.support_radius
+    if box is None:
+        shifts = np.zeros((1, dim))
+    else:
+        box = np.asarray(box, dtype=float)
+        # positions lie in [0, L): |x_a − x_b + m L| < R needs |m| ≤ ceil(R / L) (+1 for safety)
+        reach = [int(math.ceil(R / L)) + 1 for L in box]
+        shifts = np.array(list(itertools.product(*[range(-m, m + 1) for m in reach]))) * box
+    G = np.zeros((n, n))
+    for s in shifts:
+        d = x[:, None, :] - x[None, :, :] + s
+        r = np.sqrt((d * d).sum(-1))
+        g = np.where(r < R, -2.0 * kernel.dw_over_r(r), 0.0)
+        np.fill_diagonal(g, 0.0)
+        G += g
+    return G
+
+
+def dense_symmetrised(kernel, positions, volumes, box=None) -> tuple[np.ndarray, np.ndarray]:
+    """(−L = D − G diag(V), S = D − V^½ G V^½), D_a = Σ_b G_ab V_b: Eq. (1) without the
+    constant-volume assumption, and its symmetric similar matrix S = V^½ (−L) V^-½."""
+    x = np.asarray(positions, dtype=float)
+    V = np.asarray(volumes, dtype=float)
+    G = _pair_sums(kernel, x, box)
+    D = np.diag(G @ V)
+    root = np.sqrt(V)
+    return D - G * V[None, :], D - root[:, None] * G * root[None, :]
+
+
+def dense_minus_laplacian(kernel, positions, volume, box=None) -> np.ndarray:
+    """−L of Eqs. (1)-(2) with one volume V for every particle: W = V G, −L = diag(Σ W) − W."""
+    W = volume * _pair_sums(kernel, np.asarray(positions, dtype=float), box)
+    return np.diag(W.sum(1)) - W
