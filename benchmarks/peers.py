@@ -23,7 +23,8 @@ Rows, every one on the SAME matrix -L of the same positions (``pipeline.assemble
 * ``lobpcg-pyamg``: SciPy ``lobpcg``, λ_min preconditioned by a PyAMG smoothed-aggregation
   V-cycle (set-up timed), the constant as constraint Y, block size 4 (``--lobpcg-block``; SciPy
   1.10's LOBPCG stagnates with block 1 on the near-degenerate bottom of the spectrum), at most 200
-  iterations; λ_max unpreconditioned, block 1.  LOBPCG's tol is an absolute residual (of every
+  iterations; λ_max unpreconditioned, block 1, at most 5 000 iterations (a row that stops there
+  says so and keeps the error it reached).  LOBPCG's tol is an absolute residual (of every
   block vector): it gets tol × mean(diag).  PyAMG is optional: without it the row is
   skipped with a message.
 
@@ -177,7 +178,7 @@ def peer_arpack_pinned(mat, A, tol):
             "note": ""}
 
 
-def peer_lobpcg_pyamg(mat, A, tol, block=4, max_it_min=200, max_it_max=20000):
+def peer_lobpcg_pyamg(mat, A, tol, block=4, max_it_min=200, max_it_max=5000):
     import pyamg
     from scipy.sparse.linalg import lobpcg
 

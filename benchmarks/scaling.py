@@ -7,6 +7,7 @@ Eq. (20) on perfect lattices).
     ./run.sh python benchmarks/scaling.py --dim 2 --n 100,316,1000 --jitter 0.2 --tol 1e-6   # N = 1e4 .. 1e6
     ./run.sh python benchmarks/scaling.py --dim 3 --n 22,46,100 --jitter 0.2 --tol 1e-6     # N = 1e4 .. 1e6
     ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json benchmarks/out/scaling-d3-j0.2.json
+    ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json --stages lambda_min,lambda_max
 
 The driver (the first forms) runs every (ranks, n) in a FRESH process, ``mpiexec -n R python
 benchmarks/scaling.py --one ...``, because the peak resident memory that Linux reports
@@ -15,7 +16,7 @@ in the same process would report the larger of the two.  Each child writes one J
 prints the table and writes benchmarks/out/scaling-d{dim}-j{jitter}.{json,csv,png}.  ``--one``
 can also be run by hand under any ``mpiexec -n R``.  ``--plot FILE...`` draws time and peak
 memory against N (log-log) from the JSONs of several driver runs, with the exponents p of
-least-squares fits t ∝ N^p in the legend.
+least-squares fits t ∝ N^p in the legend (``--stages`` adds stages; memory also as peak − base).
 
 Per row: median seconds per stage over ``--repeats`` (``Results.timings``, slowest rank) and of
 the whole ``run_case``; the 2-rank speed-up against the 1-rank row of the same N (the baseline);
@@ -214,7 +215,7 @@ def print_table(rows, args) -> None:
 
 # -- plots of several driver runs ------------------------------------------------------------------
 
-def plot(paths, out_png) -> None:
+def plot(paths, out_png, stages=()) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -241,13 +242,14 @@ def plot(paths, out_png) -> None:
         total = [r["total_s"] for r in rows]
         p, _ = _util.fit_exponent(N, total)
         ax_t.plot(N, total, marker=marker, color=colour, label=f"{label}: total ∝ N^{p:.2f}")
-        for stage, ls in (("lambda_max", ":"), ("lambda_min", "--")):
+        for stage, ls in zip(stages, (":", "--", "-.", (0, (1, 3)))):
             y = [r["stages_s"].get(stage, float("nan")) for r in rows]
             q, _ = _util.fit_exponent(N, y)
             ax_t.plot(N, y, ls=ls, color=colour, alpha=0.7, label=f"  {stage} ∝ N^{q:.2f}")
         peak = [r["peak_mb"] for r in rows]
         p, _ = _util.fit_exponent(N, peak)
-        ax_m.plot(N, peak, marker=marker, color=colour, label=f"{label}: peak ∝ N^{p:.2f}")
+        q, _ = _util.fit_exponent(N, [r["peak_mb"] - r["base_mb"] for r in rows])
+        ax_m.plot(N, peak, marker=marker, color=colour, label=f"{label}: peak ∝ N^{p:.2f} (peak − base ∝ N^{q:.2f})")
         share = [r["share_mb"] for r in rows]
         ax_m.plot(N, [TARGET_FACTOR * s + TARGET_EXTRA_MB for s in share], ls=":", color=colour, alpha=0.7,
                   label=f"  target {TARGET_FACTOR:g}×share+{TARGET_EXTRA_MB:g} MB")
@@ -287,12 +289,13 @@ def main():
     ap.add_argument("--json-out", help="--one: where to write the row")
     ap.add_argument("--plot", nargs="+", metavar="JSON", help="draw these driver outputs, compute nothing")
     ap.add_argument("--png", help="--plot: output file (default benchmarks/out/scaling.png)")
+    ap.add_argument("--stages", help="--plot: stages drawn as well, e.g. lambda_min,lambda_max")
     args = ap.parse_args()
     if args.plot:
         import _util
 
         out = args.png or _util.out_path("scaling.png")
-        plot(args.plot, out)
+        plot(args.plot, out, [v for v in (args.stages or "").split(",") if v])
         print(f"written {out}")
         return
     if args.one:
