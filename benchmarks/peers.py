@@ -304,7 +304,8 @@ def bench_set(comm, label, case, args, say):
     ref_min, ref_max, ref_where = reference(comm, label, case, mat, kernel, say)
     ref_kappa = ref_max / ref_min
     floor = max(1e-14, 10 * ref_kappa * np.finfo(float).eps)
-    say(f"[{label}] assembly {assembly_s:.3f} s (median), nnz {mat.getInfo()['nz_used'] if comm.size == 1 else '…'}; "
+    nnz = comm.bcast(A.nnz if comm.rank == 0 else None, root=0)
+    say(f"[{label}] assembly {assembly_s:.3f} s (median), {nnz} non-zeros; "
         f"reference κ = {ref_kappa:.15g} ({ref_where})")
 
     configs = [("project", t) for t in args.project_tols]
