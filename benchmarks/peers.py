@@ -324,8 +324,10 @@ def bench_set(comm, label, case, args, say):
                 ans, dt = run_peer(comm, peer, mat, A, tol, {"block": args.lobpcg_block})
             samples[cfg].append(dt)
             answers[cfg] = ans
-            say(f"  [{label}] repeat {r + 1}/{args.repeats} {peer:<15} tol {tol:.0e}: {dt:8.3f} s"
-                + (f"  ({ans['note']})" if ans.get("note") and r == 0 else ""))
+            kappa = ans["lambda_max"] / ans["lambda_min"]
+            say(f"  [{label}] repeat {r + 1}/{args.repeats} {peer:<15} tol {tol:.0e}: {dt:8.3f} s, errors "
+                f"λ_min {abs(ans['lambda_min'] / ref_min - 1):.1e} λ_max {abs(ans['lambda_max'] / ref_max - 1):.1e} "
+                f"κ {abs(kappa / ref_kappa - 1):.1e}" + (f"  ({ans['note']})" if ans.get("note") and r == 0 else ""))
     mat.destroy()
 
     rows = []
