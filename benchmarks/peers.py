@@ -15,7 +15,9 @@ Rows, every one on the SAME matrix -L of the same positions (``pipeline.assemble
   tolerance); λ_min with the constant vector as deflation space, λ_max of the plain matrix.
 * ``arpack-si``: SciPy ``eigsh``: λ_max with which='LA'; λ_min by shift-invert with SuperLU at a
   small negative shift σ = -1e-3·mean(diag) (k = 2: the null eigenvalue 0 comes out too and is
-  dropped); ``eigsh`` factors A - σI itself (SuperLU, COLAMD ordering).
+  dropped); ``eigsh`` factors A - σI itself (SuperLU, COLAMD ordering; the same done here, so
+  that the solves can be counted).  Its fill is large: at 2-D N = 90 000 this row alone took
+  more than 2.5 GB (rank 0), so leave it out with ``--peers`` where memory is short.
 * ``arpack-pinned``: λ_max as above; λ_min as the largest eigenvalue of the pseudo-inverse on the
   mean-free vectors, applied by the SuperLU factors of the pinned (N-1)×(N-1) matrix (row and
   column 0 removed: symmetric positive definite): x = P [0; A_p⁻¹ (Pb)_{1:}], P = I - 11ᵀ/N.
