@@ -429,7 +429,7 @@ def pareto_plot(rows, path, title):
                     ms=8 if peer == "project" else 6, label=peer)
             for r, e in zip(pts, err):
                 ax.annotate(f"{r['tol']:.0e}", (e, r["total_s"]), textcoords="offset points", xytext=(4, 3), fontsize=7)
-        ax.axvline(pts[0]["error_floor"], color="grey", lw=0.6, ls=":")
+        ax.axvline(next(r["error_floor"] for r in rows if r["set"] == s), color="grey", lw=0.6, ls=":")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("relative error of κ (floored at the dotted line / 10)")
