@@ -38,11 +38,14 @@ round-off).  The jittered set's reference is SLEPc at residual 1e-12 (ncv 64, co
 checked against dense LAPACK when N ≤ 4 000).  "MatMult" is PETSc's count of MatMult calls
 (every matrix, so multigrid levels too), for SciPy rows the products with A (λ_min rows of ARPACK:
 SuperLU solves).  Medians over ``--repeats``, the rows of one repeat interleaved.  Output:
-benchmarks/out/peers-d{dim}-n{n}-r{ranks}.{csv,json,png}.
+benchmarks/out/peers-d{dim}-n{n}-r{ranks}.{csv,json,png} and -ratios.csv (every sample is also appended to
+-progress.jsonl as it comes, for runs stopped half-way).
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 import time
 import warnings
@@ -326,6 +329,12 @@ def bench_set(comm, label, case, args, say):
                 ans, dt = run_peer(comm, peer, mat, A, tol, {"block": args.lobpcg_block})
             samples[cfg].append(dt)
             answers[cfg] = ans
+            if comm.rank == 0:  # every sample as it comes, so a run stopped half-way keeps them
+                with open(args.progress, "a") as fh:
+                    fh.write(json.dumps({"set": label, "peer": peer, "tol": tol, "repeat": r, "seconds": dt,
+                                         "lambda_min": ans["lambda_min"], "lambda_max": ans["lambda_max"],
+                                         "lambda_min_ref": ref_min, "lambda_max_ref": ref_max,
+                                         "note": ans.get("note", "")}) + "\n")
             kappa = ans["lambda_max"] / ans["lambda_min"]
             say(f"  [{label}] repeat {r + 1}/{args.repeats} {peer:<15} tol {tol:.0e}: {dt:8.3f} s, errors "
                 f"λ_min {abs(ans['lambda_min'] / ref_min - 1):.1e} λ_max {abs(ans['lambda_max'] / ref_max - 1):.1e} "
@@ -481,6 +490,10 @@ def main():
             args.peers.remove("lobpcg-pyamg")
 
     stamp = _util.machine()
+    base = f"peers-d{args.dim}-n{args.n}-r{comm.size}"
+    args.progress = _util.out_path(base + "-progress.jsonl")
+    if comm.rank == 0 and os.path.exists(args.progress):
+        os.unlink(args.progress)
     rows = []
     for label in args.sets.split(","):
         jitter = 0.0 if label == "lattice" else args.jitter
@@ -494,7 +507,6 @@ def main():
                   f"SLEPc, 1 for SciPy; medians of {args.repeats}; {stamp['date_utc']}, {stamp['host']}, "
                   f"{stamp['cpus']} cores")
         print_tables(rows, rat, header)
-        base = f"peers-d{args.dim}-n{args.n}-r{comm.size}"
         _util.write_csv(_util.out_path(base + ".csv"), [{k: v for k, v in r.items() if k != "stages_s"} for r in rows])
         _util.write_csv(_util.out_path(base + "-ratios.csv"), rat)
         _util.write_json(_util.out_path(base + ".json"), {"args": vars(args), "machine": stamp, "ranks": comm.size,
