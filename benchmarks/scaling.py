@@ -13,7 +13,7 @@ The driver (the first forms) runs every (ranks, n) in a FRESH process, ``mpiexec
 benchmarks/scaling.py --one ...``, because the peak resident memory that Linux reports
 (``getrusage(RUSAGE_SELF).ru_maxrss``) is a high-water mark of the whole process: a second size
 in the same process would report the larger of the two.  Each child writes one JSON; the driver
-prints the table and writes benchmarks/out/scaling-d{dim}-j{jitter}.{json,csv,png}.  ``--one``
+prints the table and writes benchmarks/out/scaling-d{dim}-j{jitter}[-TAG].{json,csv,png}.  ``--one``
 can also be run by hand under any ``mpiexec -n R``.  ``--plot FILE...`` draws time and peak
 memory against N (log-log) from the JSONs of several driver runs, with the exponents p of
 least-squares fits t ∝ N^p in the legend (``--stages`` adds stages; memory also as peak − base).
@@ -141,7 +141,7 @@ def drive(args) -> None:
             os.unlink(path)
     ok = [row for row in rows if "failed" not in row]
     print_table(ok, args)
-    tag = f"scaling-d{args.dim}-j{args.jitter:g}"
+    tag = f"scaling-d{args.dim}-j{args.jitter:g}" + (f"-{args.tag}" if args.tag else "")
     out = {"args": vars(args), "machine": ok[0]["machine"] if ok else _util_machine_safe(), "rows": rows}
     _util.write_json(_util.out_path(tag + ".json"), out)
     _util.write_csv(_util.out_path(tag + ".csv"), [flat(row, ok) for row in ok])
@@ -285,6 +285,8 @@ def main():
     ap.add_argument("--ranks", default="1,2", help="rank counts of the driver (comma-separated)")
     ap.add_argument("--mpiexec", default="mpiexec", help="launcher of the children")
     ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per child")
+    ap.add_argument("--tag", default="", help="appended to the output names (a run overwrites an earlier one "
+                    "of the same dim, jitter and tag)")
     ap.add_argument("--one", action="store_true", help="run one size in this process (under mpiexec)")
     ap.add_argument("--json-out", help="--one: where to write the row")
     ap.add_argument("--plot", nargs="+", metavar="JSON", help="draw these driver outputs, compute nothing")
