@@ -7,6 +7,10 @@ periodic lattice (exact κ by Eq. (20)) and on a jittered set of the same size.
       OMPI_MCA_rmaps_base_oversubscribe=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 \\
       mpiexec -n 2 .venv/bin/python benchmarks/peers.py --n 300  # the comparison, 2 ranks
 
+At n = 300 under load (2 ranks, 4 engineers on 2 cores) the lattice alone takes well over half an
+hour (SLEPc defaults at 1e-6: 454 s; the project at 1e-6: 147 s), and SciPy's shift-invert
+needs more than 2.5 GB: ``--sets``, ``--peers``, ``--tols`` choose a subset.
+
 Rows, every one on the SAME matrix -L of the same positions (``pipeline.assemble_matrix``):
 
 * ``project``: ``pipeline.run_case`` with the pipeline's defaults and ``solve.tol`` = the error

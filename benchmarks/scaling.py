@@ -8,6 +8,8 @@ Eq. (20) on perfect lattices).
     ./run.sh python benchmarks/scaling.py --dim 3 --n 22,46,100 --jitter 0.2 --tol 1e-6     # N = 1e4 .. 1e6
     ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json benchmarks/out/scaling-d3-j0.2.json
     ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json --stages lambda_min,lambda_max
+    mpiexec -n 2 .venv/bin/python benchmarks/scaling.py --one --dim 3 --n 100 --jitter 0.2 --tol 1e-6 \
+        --json-out benchmarks/out/one.json                                        # one size by hand
 
 The driver (the first forms) runs every (ranks, n) in a FRESH process, ``mpiexec -n R python
 benchmarks/scaling.py --one ...``, because the peak resident memory that Linux reports
