@@ -7,7 +7,7 @@ Eq. (20) on perfect lattices).
     ./run.sh python benchmarks/scaling.py --dim 2 --n 100,316,1000 --jitter 0.2 --tol 1e-6   # N = 1e4 .. 1e6
     ./run.sh python benchmarks/scaling.py --dim 3 --n 22,46,100 --jitter 0.2 --tol 1e-6     # N = 1e4 .. 1e6
     ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json benchmarks/out/scaling-d3-j0.2.json
-    ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json --stages lambda_min,lambda_max
+    ./run.sh python benchmarks/scaling.py --plot benchmarks/out/scaling-d2-j0.2.json --stages extremes
     mpiexec -n 2 .venv/bin/python benchmarks/scaling.py --one --dim 3 --n 100 --jitter 0.2 --tol 1e-6 \
         --json-out benchmarks/out/one.json                                        # one size by hand
 
@@ -178,7 +178,7 @@ def flat(row, rows) -> dict:
     return out
 
 
-HEADER = (f"{'d':>2}{'n':>6}{'N':>9}{'R':>3}{'nnz/row':>8}{'assembly':>9}{'compon.':>8}{'λ_min':>8}{'λ_max':>8}"
+HEADER = (f"{'d':>2}{'n':>6}{'N':>9}{'R':>3}{'nnz/row':>8}{'assembly':>9}{'compon.':>8}{'extremes':>9}"
           f"{'total s':>9}{'speedup':>8}{'peak MB':>9}{'base':>6}{'share':>7}{'peak/sh':>8}{'fits':>5}"
           f"{'κ':>15}{'err (20)':>10}  λ_min method")
 
@@ -188,7 +188,7 @@ def format_row(row, rows) -> str:
     err = row.get("kappa_error")
     return (f"{row['dim']:2d}{row['n']:6d}{row['N']:9d}{row['ranks']:3d}{row['nnz_per_row']:8.1f}"
             f"{t.get('assembly', float('nan')):9.2f}{t.get('components', float('nan')):8.2f}"
-            f"{t.get('lambda_min', float('nan')):8.2f}{t.get('lambda_max', float('nan')):8.2f}{row['total_s']:9.2f}"
+            f"{t.get('extremes', float('nan')):9.2f}{row['total_s']:9.2f}"
             f"{_or_dash(speedup(row, rows), '8.2f')}{row['peak_mb']:9.0f}{row['base_mb']:6.0f}{row['share_mb']:7.0f}"
             f"{row['peak_over_share']:8.1f}{'yes' if row['fits_target'] else 'no':>5}"
             f"{row['condition_number']:15.9g}{('%+10.1e' % err) if err is not None else '         —'}  "
@@ -293,7 +293,7 @@ def main():
     ap.add_argument("--json-out", help="--one: where to write the row")
     ap.add_argument("--plot", nargs="+", metavar="JSON", help="draw these driver outputs, compute nothing")
     ap.add_argument("--png", help="--plot: output file (default benchmarks/out/scaling.png)")
-    ap.add_argument("--stages", help="--plot: stages drawn as well, e.g. lambda_min,lambda_max")
+    ap.add_argument("--stages", help="--plot: stages drawn as well, e.g. assembly,extremes")
     args = ap.parse_args()
     if args.plot:
         import _util

@@ -7,8 +7,7 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
 * the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
-* the largest of the transients that come after it: the connected components (a transposed
-  copy of the own block, ``12 z n``), the SLEPc basis (``2 ncv`` vectors of ``8 n``), GAMG's
+* the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of ``8 n``), GAMG's
   hierarchy (``GAMG_FACTOR`` × the matrix), the dense spectrum on rank 0 (``16 N²``).
 
 The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
@@ -75,7 +74,7 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
     side = max(N ** (1.0 / p.dim), 1.0)
     halo = min(N, n + halo_layers * N / side)
     tree = TREE_BYTES * halo
-    transients = [12.0 * z * n]  # components
+    transients = [16.0 * n]  # components: labels only
     plan = Plan(N, ranks, z, matrix_per_rank=matrix)
     plan.stages.append(("assembly", "bounded blocks into PETSc's split AIJ arrays", z * n / ASSEMBLY_RATE))
     plan.stages.append(("components", "neighbour graph, one scatter", z * n / (10 * ASSEMBLY_RATE)))
