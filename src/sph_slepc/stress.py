@@ -924,7 +924,10 @@ def probe_ranks(ctx):
     return rows
 
 
-_SLOW = _lattice(2, 100, solve={"tol": 1e-12})
+#: A case whose solves last long enough to be interrupted (tens of seconds), and a quick one
+#: that writes the earlier results file the interruption must leave intact.
+_SLOW = _lattice(2, 250, jitter=0.2, solve={"tol": 1e-12})
+_QUICK = _lattice(2, 10)
 
 
 def _interrupt(folder, sig, ranks=None):
@@ -948,9 +951,10 @@ def probe_interrupt(ctx):
     family, name = "interruption", probe_interrupt.probe_name
     folder = _folder(ctx, "interrupt")
     _write(folder, "slow.yaml", _SLOW)
-    done = _cli(["slow.yaml", "--output", "r.h5", "--quiet"], folder)
+    _write(folder, "quick.yaml", _QUICK)
+    done = _cli(["quick.yaml", "--output", "r.h5", "--quiet"], folder)
     if done.returncode != 0:
-        return [_row(family, name, "the slow case", "exit 0", f"exit {done.returncode}", False)]
+        return [_row(family, name, "the earlier results file", "exit 0", f"exit {done.returncode}", False)]
     rows = []
     runs = [(signal.SIGINT, None), (signal.SIGTERM, None)]
     if not ctx.quick:
@@ -962,7 +966,7 @@ def probe_interrupt(ctx):
         untouched = after == before
         finished = "results written" in out
         ok = code != 0 and untouched and not finished
-        rows.append(_row(family, name, f"2-D 100×100, tol 1e-12, {sig.name} {'under mpiexec -n ' + str(ranks) if ranks else 'serial'} "
+        rows.append(_row(family, name, f"2-D 250×250 jittered, tol 1e-12, {sig.name} {'under mpiexec -n ' + str(ranks) if ranks else 'serial'} "
                          "after λ_min started", "exit non-zero, no partial results file, the earlier one intact",
                          f"exit {code} {latency:.1f} s after the signal; earlier results "
                          f"{'intact' if untouched else 'CHANGED'}; files {sorted(after)}", ok))
