@@ -552,6 +552,16 @@ def probe_outside_box(ctx):
     return rows
 
 
+def _against_exact_spectrum(family, name, case, expected, r, exact):
+    """A row: the run's full spectrum and κ against the exact spectrum (20), to 1e-10."""
+    if r.error:
+        return _row(family, name, case, expected, r.failed, False)
+    dev = float(np.max(np.abs(r.results.eigenvalues - exact))) / exact[-1]
+    err = _rel(r.results.condition_number, exact[-1] / exact[1])
+    return _row(family, name, case, expected, f"spectrum to {dev:.0e}·λ_max, κ error {err:.1e}",
+                dev <= 1e-10 and err <= 1e-10)
+
+
 @_probe("geometry", "support larger than half the box, or than the box")
 def probe_support_vs_box(ctx):
     family, name = "geometry", probe_support_vs_box.probe_name
@@ -562,25 +572,13 @@ def probe_support_vs_box(ctx):
         R = 2 * h
         case = f"{dim}-D n = {n} periodic, support {R:g} δr {'>' if R > n else '≤'} box {n}"
         expected = f"spectrum = (20) (every image summed), κ = {exact[-1] / exact[1]:.12g} to 1e-10"
-        if r.error:
-            rows.append(_row(family, name, case, expected, r.failed, False))
-            continue
-        dev = float(np.max(np.abs(r.results.eigenvalues - exact))) / exact[-1]
-        err = _rel(r.results.condition_number, exact[-1] / exact[1])
-        rows.append(_row(family, name, case, expected, f"spectrum to {dev:.0e}·λ_max, κ error {err:.1e}",
-                         dev <= 1e-10 and err <= 1e-10))
+        rows.append(_against_exact_spectrum(family, name, case, expected, r, exact))
     for m in (3, 5):  # the same through a particle file with a box (another neighbour search)
         exact = _exact(2, m)
         r = _run(ctx, _file_case(ctx, _block(m), box=(m, m), solve={"spectrum": "full"}))
         case = f"file: {m}×{m} points in a {m}×{m} box, support 4 δr > {'box' if 4 > m else 'half box'}"
         expected = f"spectrum = (20), κ = {exact[-1] / exact[1]:.12g} to 1e-10"
-        if r.error:
-            rows.append(_row(family, name, case, expected, r.failed, False))
-            continue
-        dev = float(np.max(np.abs(r.results.eigenvalues - exact))) / exact[-1]
-        err = _rel(r.results.condition_number, exact[-1] / exact[1])
-        rows.append(_row(family, name, case, expected, f"spectrum to {dev:.0e}·λ_max, κ error {err:.1e}",
-                         dev <= 1e-10 and err <= 1e-10))
+        rows.append(_against_exact_spectrum(family, name, case, expected, r, exact))
     return rows
 
 
