@@ -1,7 +1,6 @@
 """The compare command: overlays and a table of several results files."""
 import os
 
-import numpy as np
 import pytest
 
 from sph_slepc.config import load_case

@@ -12,7 +12,6 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from . import __version__
 from .config import GD_GAMG_ABOVE_KAPPA, Case
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows

@@ -3,8 +3,6 @@ global indices, the Morton order, the checks of a set of points, and ``PointSet`
 whole (positions and volumes) on every rank, which files and generated sets are."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 _JITTER_BLOCK = 4096
