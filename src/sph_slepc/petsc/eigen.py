@@ -43,7 +43,6 @@ class EigenSolve:
     deflation_dim: int
     matrix_size: int
     converged_values: tuple = ()  # every converged eigenvalue, nearest the wanted end first
-    converged_residuals: tuple = ()  # and the residual norm of each
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -136,9 +135,8 @@ def solve_extreme(
         residual.axpy(-value, x)
         res_norm = residual.norm()
         residual.destroy()
-        pairs = sorted(((complex(eps.getEigenvalue(k)).real,
-                         float(eps.computeError(k, SLEPc.EPS.ErrorType.ABSOLUTE))) for k in range(n_conv)),
-                       reverse=which != "smallest")
+        converged = sorted((complex(eps.getEigenvalue(k)).real for k in range(n_conv)),
+                           reverse=which != "smallest")
         ncv = eps.getDimensions()[1]
         st = eps.getST()
         method = f"{eps.getType()}/{st.getType()}"
@@ -159,8 +157,7 @@ def solve_extreme(
             ncv=int(ncv),
             deflation_dim=len(deflation),
             matrix_size=int(n),
-            converged_values=tuple(v for v, _ in pairs),
-            converged_residuals=tuple(r for _, r in pairs),
+            converged_values=tuple(converged),
         )
         if space is not None:  # the other converged eigenvectors, to start a repeat from
             for k in range(1, n_conv):

@@ -102,7 +102,6 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                for name, m in methods.items()}
     out, vecs = {}, {}
     lanczos_ends = tuple(WHICH[name] for name in ("lambda_min", "lambda_max") if methods[name] == "lanczos")
-    ritz_gap = {}
     if lanczos_ends:
         try:
             run, lanczos_vectors = lanczos_extremes(mat, null_space, tol, lanczos_ends, max_steps=max_steps,
@@ -123,7 +122,6 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                 residual_tol=math.nan, gap=end.gap, ncv=run.steps, deflation_dim=len(null_space),
                 matrix_size=mat.getSize()[0],
             )
-            ritz_gap[name] = end.gap
         vecs.update(lanczos_vectors)
     for name in ("lambda_min", "lambda_max"):
         if methods[name] == "lanczos":
