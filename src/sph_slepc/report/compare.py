@@ -87,6 +87,17 @@ def table(runs: list[dict], labels: list[str]) -> list[str]:
     return rows
 
 
+def _finish(fig, ax, path, xlabel, ylabel, title) -> None:
+    """Label, grid, legend and write one comparison figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+
+
 def plot_spectra(runs, labels, path) -> bool:
     import matplotlib.pyplot as plt
 
@@ -101,13 +112,7 @@ def plot_spectra(runs, labels, path) -> bool:
             ax.plot(np.linspace(0.0, 1.0, len(ev)), ev, lw=1.2, label=f"{label} (N = {len(ev)})")
             drawn = True
         if drawn:
-            ax.set_xlabel("normalised index i / (N − 1)")
-            ax.set_ylabel(r"$\delta r^2\,\lambda$")
-            ax.set_title("sorted eigenvalues")
-            ax.grid(alpha=0.3)
-            ax.legend()
-            fig.tight_layout()
-            fig.savefig(path)
+            _finish(fig, ax, path, "normalised index i / (N − 1)", r"$\delta r^2\,\lambda$", "sorted eigenvalues")
     finally:
         plt.close(fig)
     return drawn
@@ -133,13 +138,7 @@ def plot_distribution(runs, labels, path) -> bool:
                 ax.plot(x * s2, rho / s2, lw=1.4, label=f"{label} (KPM)")
                 drawn = True
         if drawn:
-            ax.set_xlabel(r"$\delta r^2\,\lambda$")
-            ax.set_ylabel("density of eigenvalues")
-            ax.set_title("distribution of eigenvalues")
-            ax.grid(alpha=0.3)
-            ax.legend()
-            fig.tight_layout()
-            fig.savefig(path)
+            _finish(fig, ax, path, r"$\delta r^2\,\lambda$", "density of eigenvalues", "distribution of eigenvalues")
     finally:
         plt.close(fig)
     return drawn
