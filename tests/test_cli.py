@@ -56,7 +56,7 @@ def test_a_case_runs_and_writes_its_results(tmp_path):
     assert r["theory"]["condition_number_exact"] == pytest.approx(r["condition_number"], rel=1e-8)
     for name in ("lambda_min", "lambda_max"):
         s = r["solver"][name]
-        assert s["converged_reason"] in ("CONVERGED_TOL", "CONVERGED_ERROR_ESTIMATE")
+        assert s["converged_reason"] in ("CONVERGED_TOL", "CONVERGED_USER", "CONVERGED_ERROR_ESTIMATE")
         assert s["relative_error_estimate"] <= s["tol"] == 1e-10
         exact = r["theory"][f"{name}_exact"]
         assert abs(s["value"] / exact - 1) <= s["tol"]  # the accuracy asked for, delivered

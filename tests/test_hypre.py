@@ -16,9 +16,9 @@ from petsc4py import PETSc  # noqa: E402
 from sph_slepc.pipeline import run_case  # noqa: E402
 
 
-def lattice(dim, n, tol, **particles):
+def lattice(dim, n, tol, solve=None, **particles):
     return {"particles": {"kind": "lattice", "dim": dim, "n": n, **particles},
-            "solve": {"tol": tol, "lambda_min_method": "gd-hypre"}, "output": {"plots": False}}
+            "solve": {"tol": tol, "lambda_min_method": "gd-hypre", **(solve or {})}, "output": {"plots": False}}
 
 
 def three_blobs(tmp_path, tol):
@@ -70,14 +70,26 @@ def test_gd_hypre_lambda_min_matches_a_dense_eigensolve(write_case, comm, tmp_pa
 
 
 def test_gd_hypre_repeats_reuse_the_set_up(write_case, comm):
-    """A tolerance that the first residual tolerance cannot certify: the repeats run on the
-    hierarchy that the first attempt built."""
+    """Two values of the split lowest shell, whose gap the first residual tolerance cannot
+    certify: the repeats run on the hierarchy that the first attempt built."""
     PETSc.Log.begin()
-    case = load_case(write_case(lattice(2, 40, 1e-8, jitter=0.2, seed=0)))
+    case = load_case(write_case(lattice(2, 40, 1e-8, solve={"lambda_min_nev": 2}, jitter=0.2, seed=0)))
     before = pc_setups()
     res = run_case(case, comm, quiet=True)
     assert res.solves["lambda_min"]["attempts"] >= 2
     assert pc_setups() - before == 1
+
+
+def test_the_whole_split_shell_certifies_in_one_attempt(write_case, comm):
+    """With the 2d + 1 values of the default, the gap of the estimate is the one past the split
+    shell: one attempt at the first residual tolerance, the same λ_min as the repeats of nev 2."""
+    whole = run_case(load_case(write_case(lattice(2, 40, 1e-8, jitter=0.2, seed=0))), comm, quiet=True)
+    pair = run_case(load_case(write_case(lattice(2, 40, 1e-8, solve={"lambda_min_nev": 2}, jitter=0.2, seed=0))),
+                    comm, quiet=True)
+    s = whole.solves["lambda_min"]
+    assert s["attempts"] == 1 and s["n_converged"] >= 4
+    assert s["relative_error_estimate"] <= 1e-8
+    assert whole.lambda_min == pytest.approx(pair.lambda_min, rel=2e-8)
 
 
 def test_gd_hypre_one_and_two_ranks_agree(write_case, comm):

@@ -51,7 +51,7 @@ def test_periodic_lattice_matches_the_exact_spectrum(write_case, comm, dim, n, h
         s = res.solves[name]
         assert s["method"] == {"lambda_min": "krylovschur/shift", "lambda_max": "lanczos"}[name]
         assert s["iterations"] >= 1 and s["tol"] == 1e-10
-        assert s["converged_reason"] in ("CONVERGED_TOL", "CONVERGED_ERROR_ESTIMATE")
+        assert s["converged_reason"] in ("CONVERGED_TOL", "CONVERGED_USER", "CONVERGED_ERROR_ESTIMATE")
         # the error asked for is delivered, and the estimate stored beside it bounds the error
         error = abs(s["value"] / exact_value - 1)
         assert error <= s["tol"] and s["relative_error_estimate"] <= s["tol"]

@@ -12,7 +12,8 @@ from mpi4py import MPI
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError
+from .box_modes import lowest_box_modes
+from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError, lambda_max_ncv
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
@@ -111,10 +112,10 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
 
 
 def lambda_min_nev(particles) -> int:
-    """Eigenvalues the SLEPc λ_min solve converges: on a perfect periodic lattice 2d + 1 (the
-    2d-fold lowest shell and one beyond it, whose distance is the gap of the error estimate);
-    elsewhere 2 (disorder splits the shell, and the nearest other value is the gap)."""
-    return 2 * particles.dim + 1 if particles.is_perfect_periodic_lattice else 2
+    """Eigenvalues the SLEPc λ_min solve converges: 2d + 1, the lowest shell of a periodic box
+    (2d-fold; disorder splits it into a near-degenerate cluster) and one beyond it, whose
+    distance is the gap of the cluster's error estimate (``cluster_temple_estimate``)."""
+    return 2 * particles.dim + 1
 
 
 def lambda_max_nev(particles) -> int:
@@ -254,20 +255,27 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         operator, deflation = _reduced(mat, removed, labels, n_components, weights)
 
     vectors = {}
+    own = particles.positions(np.arange(start, end))
+    unknowns = own if removed is None else own[~removed]
     if case.solve.extremes:
         method, why = lambda_min_method(case, kernel)
         top, why_top = lambda_max_method(case)
         methods = {"lambda_min": method, "lambda_max": top}
+        initial = {}
+        if method != "lanczos":
+            kept_weights = None if weights is None else (weights if removed is None else weights[~removed])
+            initial["lambda_min"] = starting_modes(case, operator, unknowns, kept_weights, comm)
         say(f"  lambda_min by {method}: {why}; lambda_max by {top}: {why_top}; "
             f"relative error wanted {case.solve.tol:g}")
         with _timed(timings, "extremes", comm):
             solves, vectors = solve_extremes(
                 operator, deflation, case.solve.tol, methods,
-                {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
+                {"lambda_min": case.solve.lambda_min_ncv,
+                 "lambda_max": lambda_max_ncv(particles, case.solve.lambda_max_ncv)},
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
                 nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles),
                      "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},
-                log=say,
+                log=say, initial=initial,
             )
         for k, s in solves.items():
             timings[k] = comm.allreduce(s.seconds, op=MPI.MAX)
@@ -319,8 +327,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     if case.theory == "auto" and particles.is_perfect_periodic_lattice and case.solve.constant_mode == "deflate":
         _add_theory(results, kernel, particles, say)
     elif case.theory == "auto" and not particles.periodic and case.solve.constant_mode == "deflate":
-        own = particles.positions(np.arange(start, end))
-        _add_free_surface_theory(results, kernel, case, own if surface is None else own[~surface], comm, say)
+        _add_free_surface_theory(results, kernel, case, unknowns, comm, say)
 
     if case.output.eigenvectors:
         results.eigenvectors = {k: _vector_on_root(v, comm) for k, v in vectors.items()}
@@ -348,19 +355,44 @@ def _surface_rule(case: Case) -> str:
     return f"{spec.criterion} < {spec.threshold_for(case.particles.dim):g}"
 
 
-def _add_free_surface_theory(results: Results, kernel, case: Case, unknowns: np.ndarray, comm, say) -> None:
-    """λ_min of the box's lowest mode by ``theory.lambda_min_free_surface``, the box being the
-    bounding box of the unknowns widened by δr (Neumann: each particle's volume, so n δr for a
-    lattice) or by 2 δr (Dirichlet: the p = 0 particles one δr beyond the last unknowns); κ with
-    λ_max of Eq. (35)."""
-    from . import theory
-
-    dim, spacing = case.particles.dim, case.particles.spacing
-    lo = unknowns.min(0) if len(unknowns) else np.full(dim, np.inf)
-    hi = unknowns.max(0) if len(unknowns) else np.full(dim, -np.inf)
+def box_of_unknowns(case: Case, unknowns: np.ndarray, comm: MPI.Comm) -> tuple[np.ndarray, np.ndarray]:
+    """(lower corner, side lengths) of the box the unknowns fill: the periodic box, or their
+    bounding box widened by δr (Neumann: each particle's volume, so n δr for a lattice) or by
+    2 δr (Dirichlet: the p = 0 particles one δr beyond the last unknowns)."""
+    particles = case.particles
+    if particles.periodic:
+        return np.zeros(particles.dim), np.asarray(particles.box, dtype=float)
+    lo = unknowns.min(0) if len(unknowns) else np.full(particles.dim, np.inf)
+    hi = unknowns.max(0) if len(unknowns) else np.full(particles.dim, -np.inf)
     comm.Allreduce(MPI.IN_PLACE, lo, op=MPI.MIN)
     comm.Allreduce(MPI.IN_PLACE, hi, op=MPI.MAX)
-    lengths = (hi - lo) + (2.0 if case.surface.dirichlet else 1.0) * spacing
+    margin = (1.0 if case.surface.dirichlet else 0.5) * particles.spacing
+    return lo - margin, (hi - lo) + 2.0 * margin
+
+
+def starting_modes(case: Case, operator: PETSc.Mat, unknowns: np.ndarray, weights, comm: MPI.Comm) -> list:
+    """The λ_min solve's starting vectors: ``box_modes.lowest_box_modes`` of the box of the
+    unknowns (periodic, Neumann or Dirichlet as the case is) at this rank's unknowns, times
+    V^½ (``weights``) for the symmetrised S."""
+    kind = "periodic" if case.particles.periodic else case.surface.condition
+    lower, lengths = box_of_unknowns(case, unknowns, comm)
+    modes = lowest_box_modes(unknowns, lower, lengths, kind)
+    if weights is not None:
+        modes = modes * np.asarray(weights)[:, None]
+    out = []
+    for column in modes.T:
+        v = operator.createVecRight()
+        v.setArray(np.ascontiguousarray(column))
+        out.append(v)
+    return out
+
+
+def _add_free_surface_theory(results: Results, kernel, case: Case, unknowns: np.ndarray, comm, say) -> None:
+    """λ_min of the box's lowest mode by ``theory.lambda_min_free_surface``, the box being
+    ``box_of_unknowns``; κ with λ_max of Eq. (35)."""
+    from . import theory
+
+    _, lengths = box_of_unknowns(case, unknowns, comm)
     lam = theory.lambda_min_free_surface(kernel, lengths, case.surface.condition)
     top = theory.lambda_max_eq35(kernel)
     results.theory = {"free_surface_lengths": lengths, "lambda_min_free_surface": lam,

@@ -44,6 +44,8 @@ class EigenSolve:
     deflation_dim: int
     matrix_size: int
     converged_values: tuple = ()  # every converged eigenvalue, nearest the wanted end first
+    next_value: float = float("nan")  # the loose last of the nev values (``loose_last``), unconverged
+    next_relative_residual: float = float("nan")  # SLEPc's estimate of its ‖r‖/|θ|
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -89,6 +91,7 @@ def solve_extreme(
     initial: list | None = None,
     space: list | None = None,
     ksp: PETSc.KSP | None = None,
+    loose_last: float | None = None,
 ):
     """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
     orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
@@ -126,6 +129,9 @@ def solve_extreme(
             # the preconditioner of GD/JD/LOBPCG is built from ``mat`` itself, not from the copy
             # A − 0·I that the ST would make anew for every solve (a new matrix means a new set-up)
             eps.getST().setPreconditionerMat(mat)
+        latest = {}
+        if loose_last is not None and nev >= 2:
+            _stop_at_a_loose_last_value(eps, nev, loose_last, latest)
         eps.solve()
         reason = eps.getConvergedReason()
         n_conv = eps.getConverged()
@@ -169,6 +175,9 @@ def solve_extreme(
             matrix_size=int(n),
             converged_values=tuple(converged),
         )
+        if reason == SLEPc.EPS.ConvergedReason.CONVERGED_USER and len(latest.get("values", ())) >= nev:
+            solve.next_value = float(latest["values"][nev - 1])
+            solve.next_relative_residual = float(latest["errors"][nev - 1])
         if space is not None:  # the other converged eigenvectors, to start a repeat from
             for k in range(1, n_conv):
                 y = mat.createVecRight()
@@ -182,6 +191,28 @@ def solve_extreme(
         if ksp is not None:  # destroying the EPS resets its ST's solver: hand it a throwaway one
             eps.getST().setKSP(PETSc.KSP().create(comm=mat.getComm()))
         eps.destroy()
+
+
+def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict) -> None:
+    """SLEPc's basic stopping test (``max_it``, ``nev`` converged), and CONVERGED_USER once
+    ``nev − 1`` have converged and the monitor's latest relative residual estimate of the
+    ``nev``-th value is below ``loose``; ``latest`` receives the monitor's values and estimates."""
+    def monitor(eps, its, nconv, values, errors):
+        latest["values"] = [complex(v).real for v in values]
+        latest["errors"] = list(errors)
+
+    def stopping(eps, its, max_it, nconv, wanted):
+        if nconv >= wanted:
+            return SLEPc.EPS.ConvergedReason.CONVERGED_TOL
+        if its >= max_it:
+            return SLEPc.EPS.ConvergedReason.DIVERGED_ITS
+        errors = latest.get("errors", ())
+        if nconv >= wanted - 1 and len(errors) >= wanted and errors[wanted - 1] <= loose:
+            return SLEPc.EPS.ConvergedReason.CONVERGED_USER
+        return SLEPc.EPS.ConvergedReason.ITERATING
+
+    eps.setMonitor(monitor)
+    eps.setStoppingTest(stopping)
 
 
 def full_spectrum(mat: PETSc.Mat) -> np.ndarray:

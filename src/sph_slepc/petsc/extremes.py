@@ -42,7 +42,9 @@ SLEPC_OPTIONS = {
     "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
     "gd-hypre": {"eps_type": "gd", "st_pc_type": "hypre", "st_pc_hypre_type": "boomeramg",
                  "st_pc_hypre_boomeramg_coarsen_type": "HMIS", "st_pc_hypre_boomeramg_interp_type": "ext+i",
-                 "st_pc_hypre_boomeramg_P_max": "4"},
+                 "st_pc_hypre_boomeramg_P_max": "4",
+                 "st_pc_hypre_boomeramg_relax_type_down": "SOR/Jacobi",
+                 "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi"},
 }
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
@@ -51,6 +53,10 @@ RETRIES = 4
 #: Accuracy floor of a SLEPc eigenvalue in units of ε ‖A‖_∞ (orthogonalised bases: measured
 #: errors of a few ε‖A‖; the Lanczos run's floor is ``lanczos.ROUNDING_FLOOR``).
 SLEPC_FLOOR = 32.0
+#: The last of a SLEPc solve's nev values is only the gap of the error estimate of the first:
+#: the solve stops once the others have converged and its relative residual is below this
+#: (``cluster_temple_estimate`` takes θ − ‖r‖ for the eigenvalue it stands for).
+LOOSE_LAST = 0.05
 #: Converged values closer than this (relative) are one degenerate eigenvalue.
 DEGENERATE = 1e-11
 
@@ -96,11 +102,13 @@ def _user_picks_slepc(name: str, user: dict) -> bool:
 
 def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
                    user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
-                   nev: dict | None = None, log=None):
+                   nev: dict | None = None, log=None, initial: dict | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg`` or ``gd-hypre``) and {name: unit eigenvector} when ``vectors``.  Raises
-    NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached."""
+    NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached.
+    ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors."""
     user = dict(user_options or {})
+    initial = dict(initial or {})
     n = mat.getSize()[0]
     room = n - len(null_space)
     if room < 1:
@@ -108,6 +116,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                                 "(no particle has a neighbour within the support)")
     if room < 2 * max((nev or {}).values(), default=5) + 2:
         t0 = time.perf_counter()
+        for v in (v for vs in initial.values() for v in vs):
+            v.destroy()
         out, vecs = _dense_extremes(mat, null_space, tol, vectors)
         for extreme in out.values():
             extreme.seconds = time.perf_counter() - t0
@@ -140,17 +150,77 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         vecs.update(lanczos_vectors)
     for name in ("lambda_min", "lambda_max"):
         if methods[name] == "lanczos":
+            for v in initial.pop(name, []):
+                v.destroy()
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
         out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
-                                           log or (lambda message: None))
+                                           log or (lambda message: None), initial.pop(name, []))
         out[name].seconds = time.perf_counter() - t0
         if vectors:
             vecs[name] = vector
         else:
             vector.destroy()
     return out, vecs
+
+
+def cluster_temple_estimate(values, residuals) -> tuple[float, float]:
+    """(error estimate, gap) of ``values[0]``, the extreme of Ritz values θ_1 ≤ θ_2 ≤ … of one
+    Rayleigh–Ritz step (for the top end pass −θ), whose Ritz vectors have the residual norms
+    ``residuals`` ρ_j: Temple's inequality for a cluster (docs/solvers.md, §1),
+
+        θ_1 − λ_1 ≤ S_m (μ − θ_1) / (g² − S_m),   S_m = Σ_{j≤m} ρ_j²,  g = μ − θ_m,
+
+    for every split after m values with g > 0 and g² > S_m, μ = θ_{m+1} − ρ_{m+1} standing for λ_{m+1}
+    (the assumption: no eigenvalue below it was missed); the least over m, and ρ_1 (rigorous).
+    A near-degenerate cluster then costs nothing: the gap is the one past the whole cluster."""
+    theta = np.asarray(values, dtype=float)
+    rho = np.asarray(residuals, dtype=float)
+    best, best_gap = float(rho[0]), math.inf
+    sums = np.cumsum(rho * rho)
+    for m in range(1, len(theta)):
+        mu = theta[m] - rho[m]
+        gap = mu - theta[m - 1]
+        if gap > 0.0 and gap * gap > sums[m - 1]:
+            bound = sums[m - 1] * (mu - theta[0]) / (gap * gap - sums[m - 1])
+            if bound < best:
+                best, best_gap = float(bound), float(gap)
+    return best, best_gap
+
+
+def ritz_pairs(mat, vectors, which: str):
+    """Rayleigh–Ritz of ``mat`` on the span of ``vectors`` (destroyed): (θ nearest the end
+    first, the unit Ritz vectors in that order, their residual norms ‖A y − θ y‖)."""
+    import scipy.linalg
+
+    products = []
+    for y in vectors:
+        z = y.duplicate()
+        mat.mult(y, z)
+        products.append(z)
+    m = len(vectors)
+    gram = np.array([[vectors[i].dot(products[j]) for j in range(m)] for i in range(m)])
+    metric = np.array([[vectors[i].dot(vectors[j]) for j in range(m)] for i in range(m)])
+    theta, coefficients = scipy.linalg.eigh(0.5 * (gram + gram.T), 0.5 * (metric + metric.T))
+    order = np.arange(m) if which == "smallest" else np.arange(m)[::-1]
+    ritz, residuals = [], []
+    for k in order:
+        y = vectors[0].duplicate()
+        y.set(0.0)
+        y.maxpy(coefficients[:, k], vectors)
+        r = vectors[0].duplicate()
+        r.set(0.0)
+        r.maxpy(coefficients[:, k], products)
+        r.axpy(-theta[k], y)
+        norm = y.norm()
+        y.scale(1.0 / norm)
+        residuals.append(r.norm() / norm)
+        r.destroy()
+        ritz.append(y)
+    for v in [*vectors, *products]:
+        v.destroy()
+    return theta[order], ritz, np.array(residuals)
 
 
 def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
@@ -214,7 +284,7 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=()):
     """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
@@ -240,33 +310,50 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log):
     deflation = null_space if name == "lambda_min" else []
     ksp = PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
     try:
-        return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp)
+        return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
+                                       list(initial))
     finally:
         ksp.destroy()
 
 
-def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp):
-    """The attempts of ``_slepc_extreme``, each started from the last one's converged vectors and
-    sharing its linear solver ``ksp`` (an AMG hierarchy is built by the first attempt only)."""
+def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial):
+    """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
+    other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
+    hierarchy is built by the first attempt only)."""
     x, others = None, []
     for attempt in range(RETRIES + 1):
-        start, others = ([x] + others if x is not None else []), []
+        start, others = ([x] + others if x is not None else initial), []
         solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
                                  case_options={**options, "nev": nev}, user_options=user,
-                                 return_vector=True, initial=start, space=others, ksp=ksp)
+                                 return_vector=True, initial=start, space=others, ksp=ksp,
+                                 loose_last=LOOSE_LAST if name == "lambda_min" else None)
+        # λ_min only: its solve starts from the box's lowest modes, so the split lowest shell is
+        # in the space from the first iteration; at the top, Krylov–Schur has been measured to
+        # converge all but the largest member of a cluster (Taylor–Green snapshot, 20 × 20),
+        # which the cluster's estimate, trusting that nothing was missed, would then certify
         for y in start:
             y.destroy()
-        rho = solve.residual_norm
-        estimate, gap = kato_temple_estimate(solve.converged_values, rho)
-        estimate = max(estimate, floor)
-        target = max(tol * abs(solve.value), floor)
+        # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
+        theta, ritz, residuals = ritz_pairs(mat, [x, *others], WHICH[name])
+        x, others = ritz[0], ritz[1:]
+        value, rho = float(theta[0]), float(residuals[0])
+        single, gap = kato_temple_estimate(theta, rho)
+        if name == "lambda_min":
+            if np.isfinite(solve.next_value):  # the gap's value, converged loosely
+                theta = np.r_[theta, solve.next_value]
+                residuals = np.r_[residuals, solve.next_relative_residual * abs(solve.next_value)]
+            cluster, cluster_gap = cluster_temple_estimate(theta, residuals)
+            if cluster < single:
+                single, gap = cluster, cluster_gap
+        estimate = max(single, floor)
+        target = max(tol * abs(value), floor)
         log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {residual_tol:.1e}: "
-            f"{solve.value:.12g}, relative error estimate {estimate / abs(solve.value):.1e} "
+            f"{value:.12g}, relative error estimate {estimate / abs(value):.1e} "
             f"({solve.iterations} it)")
         if f"{name}_eps_tol" in user or "eps_tol" in user:
-            if estimate > tol * abs(solve.value):
+            if estimate > tol * abs(value):
                 log(f"  warning: {name}: with the command line's -eps_tol its error estimate "
-                    f"{estimate / abs(solve.value):.1e} is above solve.tol {tol:g}")
+                    f"{estimate / abs(value):.1e} is above solve.tol {tol:g}")
             break
         if estimate <= target:
             break
@@ -274,23 +361,23 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
             for y in [x, *others]:
                 y.destroy()
             raise NotConvergedError(
-                f"{name}: {solve.method} reached the relative residual {solve.relative_residual:.1e} but its "
-                f"error estimate {estimate / abs(solve.value):.1e} is still above tol {tol:g} (the eigenvalues "
+                f"{name}: {solve.method} reached the relative residual {rho / abs(value):.1e} but its "
+                f"error estimate {estimate / abs(value):.1e} is still above tol {tol:g} (the eigenvalues "
                 f"near it are not resolved); raise -{name}_eps_nev or loosen solve.tol"
             )
         # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
-        scale = math.sqrt(tol * abs(solve.value) / estimate) if np.isfinite(gap) else tol * abs(solve.value) / estimate
-        residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(solve.value), 1e-15)
+        scale = math.sqrt(tol * abs(value) / estimate) if np.isfinite(gap) else tol * abs(value) / estimate
+        residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(value), 1e-15)
     for y in others:
         y.destroy()
-    relative = estimate / abs(solve.value) if solve.value else math.inf
+    relative = estimate / abs(value) if value else math.inf
     extreme = Extreme(
-        name=name, value=solve.value, method=solve.method, which=solve.which, tol=tol,
+        name=name, value=value, method=solve.method, which=solve.which, tol=tol,
         error_estimate=float(estimate), relative_error_estimate=float(relative),
-        limited_by_rounding=bool(floor > tol * abs(solve.value)), iterations=solve.iterations, matvecs=-1,
+        limited_by_rounding=bool(floor > tol * abs(value)), iterations=solve.iterations, matvecs=-1,
         max_it=solve.max_it,
-        converged_reason="LIMITED_BY_ROUNDING" if floor > tol * abs(solve.value) else solve.converged_reason, n_converged=solve.n_converged,
-        residual_norm=rho, relative_residual=solve.relative_residual, residual_tol=solve.tol,
+        converged_reason="LIMITED_BY_ROUNDING" if floor > tol * abs(value) else solve.converged_reason, n_converged=solve.n_converged,
+        residual_norm=rho, relative_residual=rho / abs(value) if value else math.inf, residual_tol=solve.tol,
         gap=float(gap), ncv=solve.ncv, deflation_dim=solve.deflation_dim, matrix_size=solve.matrix_size,
         attempts=attempt + 1,
     )
