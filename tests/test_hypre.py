@@ -99,3 +99,21 @@ def test_gd_hypre_one_and_two_ranks_agree(write_case, comm):
     serial = run_case(case, MPI.COMM_SELF, quiet=True)
     parallel = run_case(case, comm, quiet=True)
     assert parallel.lambda_min == pytest.approx(serial.lambda_min, rel=2e-9)
+
+
+@pytest.mark.parametrize("method", ["gd-hypre", "krylovschur"])
+def test_the_estimate_bounds_the_error_on_a_split_shell(write_case, comm, method):
+    """A jittered 2-D set of 10 000 particles at tol 1e-6 against the same set at 1e-12: the
+    error is within the stored estimate, for the cluster's estimate (gd-hypre, started from the
+    box's lowest modes) and for the nearest-gap one (Krylov–Schur, one starting vector)."""
+    def case(tol, chosen):
+        data = lattice(2, 100, tol, jitter=0.2, seed=2)
+        data["solve"]["lambda_min_method"] = chosen
+        return load_case(write_case(data))
+
+    reference = run_case(case(1e-12, "krylovschur"), comm, quiet=True).lambda_min
+    res = run_case(case(1e-6, method), comm, quiet=True)
+    s = res.solves["lambda_min"]
+    assert s["relative_error_estimate"] <= 1e-6
+    assert res.lambda_min >= reference * (1 - 1e-12)  # a Ritz value: from above
+    assert res.lambda_min / reference - 1 <= s["relative_error_estimate"]

@@ -40,19 +40,6 @@ LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
 #: (κ ≈ 440: gd-hypre 0.80×), where the products cost 5 times more; 1-D, not measured, as 2-D.
 #: See README, "Scale", and docs/solvers.md.
 GD_HYPRE_ABOVE_KAPPA = {1: 1300.0, 2: 1300.0, 3: 270.0}
-#: Krylov subspace of the SLEPc λ_max solve when ``solve.lambda_max_ncv`` is 0: the top of a
-#: lattice without disorder is a dense plateau that a large space resolves in fewer products
-#: (2-D N = 90 000 free-surface lattice: 67 s at 64 against 102 s at 24); disorder makes it a
-#: few separated values, where a small space costs less orthogonalisation (jittered: 0.35 s at
-#: 24 against 1.1 s at 64; 2-D N = 10⁶: 124 products either way).
-LAMBDA_MAX_NCV = {"lattice": 64, "disordered": 24}
-
-
-def lambda_max_ncv(particles, asked: int = 0) -> int:
-    """``asked``, or ``LAMBDA_MAX_NCV`` of the set: ``lattice`` for a lattice without jitter."""
-    if asked:
-        return asked
-    return LAMBDA_MAX_NCV["lattice" if getattr(particles, "jitter", None) == 0.0 else "disordered"]
 THEORY_MODES = ("auto", "off")
 FREE_SURFACE_CONDITIONS = ("neumann", "dirichlet")
 PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")
@@ -106,7 +93,7 @@ class SolveSpec:
     lambda_min_nev: int = 0
     lambda_max_nev: int = 0
     lambda_min_ncv: int = 32
-    lambda_max_ncv: int = 0
+    lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
     preconditioners: tuple = ()
     ppe: PPESpec = field(default_factory=PPESpec)
@@ -353,8 +340,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),
         "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
-        "lambda_max_ncv": (C.integer(0), 0, "Krylov subspace size of the λ_max solve (0: 64 on lattices without "
-                           "jitter, 24 elsewhere)"),
+        "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),
         "preconditioners": (C.names(*PRECONDITIONERS), (), "preconditioners whose M⁻¹(-L) spectrum and CG solve are studied"),
         "ppe": (dict, {}, "the pressure Poisson solve of the preconditioner study"),

@@ -13,14 +13,14 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from .box_modes import lowest_box_modes
-from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError, lambda_max_ncv
+from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
 from .petsc.components import connected_components
 from .petsc.conditioning import study_preconditioners
 from .petsc.eigen import NotConvergedError, full_spectrum
-from .petsc.extremes import solve_extremes
+from .petsc.extremes import STARTED_FROM_BOX_MODES, solve_extremes
 from .petsc.matrix import constant_vector, create_matrix, indicator_vectors
 from .petsc.spectrum import gershgorin_upper, kpm_density
 from .results import Results
@@ -111,11 +111,16 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     return method, f"κ ≈ {kappa:.3g} by Eq. (36){half_wave} ({'above' if method == 'gd-hypre' else 'below'} {threshold:g})"
 
 
-def lambda_min_nev(particles) -> int:
+def lambda_min_nev(particles, method: str) -> int:
     """Eigenvalues the SLEPc λ_min solve converges: 2d + 1, the lowest shell of a periodic box
-    (2d-fold; disorder splits it into a near-degenerate cluster) and one beyond it, whose
-    distance is the gap of the cluster's error estimate (``cluster_temple_estimate``)."""
-    return 2 * particles.dim + 1
+    (2d-fold; disorder splits it into a near-degenerate cluster) and one beyond it, for a
+    Davidson solve started from the box's lowest modes (the gap of the cluster's error estimate,
+    ``cluster_temple_estimate``) and on a perfect periodic lattice (past the exactly degenerate
+    shell); for Krylov–Schur on other sets 2 (the nearest member of the split shell is the gap
+    of its estimate)."""
+    if method in STARTED_FROM_BOX_MODES or particles.is_perfect_periodic_lattice:
+        return 2 * particles.dim + 1
+    return 2
 
 
 def lambda_max_nev(particles) -> int:
@@ -262,7 +267,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         top, why_top = lambda_max_method(case)
         methods = {"lambda_min": method, "lambda_max": top}
         initial = {}
-        if method != "lanczos":
+        if method in STARTED_FROM_BOX_MODES:
             kept_weights = None if weights is None else (weights if removed is None else weights[~removed])
             initial["lambda_min"] = starting_modes(case, operator, unknowns, kept_weights, comm)
         say(f"  lambda_min by {method}: {why}; lambda_max by {top}: {why_top}; "
@@ -270,10 +275,9 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         with _timed(timings, "extremes", comm):
             solves, vectors = solve_extremes(
                 operator, deflation, case.solve.tol, methods,
-                {"lambda_min": case.solve.lambda_min_ncv,
-                 "lambda_max": lambda_max_ncv(particles, case.solve.lambda_max_ncv)},
+                {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
-                nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles),
+                nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles, method),
                      "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},
                 log=say, initial=initial,
             )

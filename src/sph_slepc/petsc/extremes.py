@@ -47,6 +47,10 @@ SLEPC_OPTIONS = {
                  "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi"},
 }
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
+#: SLEPc solvers that search the whole starting space (not only its first vector).
+DAVIDSON = ("gd", "jd", "lobpcg")
+#: λ_min methods started from the box's lowest modes.
+STARTED_FROM_BOX_MODES = tuple(m for m, o in SLEPC_OPTIONS.items() if o["eps_type"] in DAVIDSON)
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
 #: estimate misses the tolerance.
 RETRIES = 4
@@ -320,17 +324,21 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
     hierarchy is built by the first attempt only)."""
+    # The cluster's estimate (and the loose last value) only where the search space holds the
+    # whole split shell from the start: a Davidson λ_min solve started from the box's lowest
+    # modes.  A Krylov method starts from one vector: Krylov–Schur for λ_min of a jittered 2-D
+    # N = 40 000 set converged three members of the lowest shell and one of the next, and the
+    # cluster's estimate, trusting that nothing was missed, said 1.6e-7 of an error of 6.2e-7;
+    # at the top it converged four of a Taylor–Green snapshot's cluster and missed the largest.
+    eps_type = user.get(f"{name}_eps_type", user.get("eps_type", options.get("eps_type")))
+    whole_shell = name == "lambda_min" and bool(initial) and eps_type in DAVIDSON
     x, others = None, []
     for attempt in range(RETRIES + 1):
         start, others = ([x] + others if x is not None else initial), []
         solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
                                  case_options={**options, "nev": nev}, user_options=user,
                                  return_vector=True, initial=start, space=others, ksp=ksp,
-                                 loose_last=LOOSE_LAST if name == "lambda_min" else None)
-        # λ_min only: its solve starts from the box's lowest modes, so the split lowest shell is
-        # in the space from the first iteration; at the top, Krylov–Schur has been measured to
-        # converge all but the largest member of a cluster (Taylor–Green snapshot, 20 × 20),
-        # which the cluster's estimate, trusting that nothing was missed, would then certify
+                                 loose_last=LOOSE_LAST if whole_shell else None)
         for y in start:
             y.destroy()
         # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
@@ -338,7 +346,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         x, others = ritz[0], ritz[1:]
         value, rho = float(theta[0]), float(residuals[0])
         single, gap = kato_temple_estimate(theta, rho)
-        if name == "lambda_min":
+        if whole_shell:
             if np.isfinite(solve.next_value):  # the gap's value, converged loosely
                 theta = np.r_[theta, solve.next_value]
                 residuals = np.r_[residuals, solve.next_relative_residual * abs(solve.next_value)]
