@@ -219,11 +219,10 @@ def test_auto_method_follows_the_estimated_condition_number(write_case):
         case = load_case(write_case({"particles": {"kind": "lattice", "dim": dim, "n": n, **particles}}))
         return lambda_min_method(case, make_kernel("wendland-c2", dim, 2.0))[0]
 
-    # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 442 at L = 100, 997 at 150, 1 773 at 200, 3 980 at L = 300
-    assert method(2, 100) == "krylovschur"
-    assert method(2, 150) == "krylovschur"
-    assert method(2, 200) == "gd-hypre"
+    # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 160 at L = 60, 442 at L = 100, 3 980 at L = 300
+    assert method(2, 60) == "krylovschur"
+    assert method(2, 100) == "gd-hypre"
     assert method(2, 300) == "gd-hypre"
-    assert method(3, 60) == "krylovschur"  # κ ≈ 160
-    assert method(3, 100) == "gd-hypre"  # κ ≈ 443: in 3-D the products cost more, the crossover is lower
+    assert method(3, 30) == "krylovschur"  # κ ≈ 40
+    assert method(3, 45) == "gd-hypre"  # κ ≈ 90: in 3-D the products cost more, the crossover is lower
     assert method(2, 300, periodic=False) == "gd-hypre"

@@ -34,12 +34,13 @@ CONSTANT_MODES = ("deflate", "pin")
 LAMBDA_MIN_METHODS = ("auto", "lanczos", "krylovschur", "gd-gamg", "gd-hypre")
 LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
 #: ``lambda_min_method: auto`` takes gd-hypre above this condition number (by dimension) estimated
-#: by Eq. (36), Krylov–Schur below it: measured crossovers (jittered, tol 1e-6, 2 ranks) in 2-D
-#: between n = 150 (κ ≈ 1 000: Krylov–Schur 0.73× gd-hypre's time) and n = 200 (κ ≈ 1 770:
-#: gd-hypre 0.41× Krylov–Schur's), in 3-D between n = 60 (κ ≈ 160: Krylov–Schur 0.89×) and n = 100
-#: (κ ≈ 440: gd-hypre 0.80×), where the products cost 5 times more; 1-D, not measured, as 2-D.
+#: by Eq. (36), Krylov–Schur below it: measured crossovers (jittered, tol 1e-6, 2 ranks,
+#: 2026-12-16, gd-hypre started from the box's lowest modes with the cluster's estimate) in 2-D
+#: between n = 60 (κ ≈ 160: Krylov–Schur 0.90× gd-hypre's time) and n = 100 (κ ≈ 440: gd-hypre
+#: 0.56× Krylov–Schur's), in 3-D between n = 30 (κ ≈ 40: Krylov–Schur 0.47×) and n = 45 (κ ≈ 90:
+#: gd-hypre 0.85×), where the products cost 5 times more; 1-D, not measured, as 2-D.
 #: See README, "Scale", and docs/solvers.md.
-GD_HYPRE_ABOVE_KAPPA = {1: 1300.0, 2: 1300.0, 3: 270.0}
+GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
 THEORY_MODES = ("auto", "off")
 FREE_SURFACE_CONDITIONS = ("neumann", "dirichlet")
 PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")

@@ -25,10 +25,10 @@ TREE_BYTES = 120.0
 #: Multigrid hierarchy over the matrix (BoomerAMG's with hypre's copy of the matrix; measured from the
 #: peaks of 2-D N = 10⁶: 1.98 and 1.37 GB a rank with a 0.28 GB share; 3-D N = 216 000 needed less).
 AMG_FACTOR = {"gd-gamg": 2.5, "gd-hypre": 2.2}
-#: PC applications of a preconditioned Davidson λ_min solve, all its attempts (measured: 2-D N = 10⁶
-#: jittered, tol 1e-6: 182 for gd-gamg, 82 for gd-hypre; a V-cycle took 0.27 s and 0.56 s there, about 5
-#: and 9 products at ``MATVEC_RATE``).
-AMG_APPLIES = {"gd-gamg": (182, 5.0), "gd-hypre": (82, 9.0)}
+#: PC applications of a preconditioned Davidson λ_min solve, all its attempts, and a V-cycle in
+#: products at ``MATVEC_RATE`` (measured, jittered, tol 1e-6: 2-D N = 90 000, 90 for gd-gamg and 46
+#: for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle 0.21 s, about 6 products; GAMG's 0.27 s, 5).
+AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 6.0)}
 #: Assembly rate, non-zeros a second per rank, and matrix-vector product rate (measured here).
 ASSEMBLY_RATE = 6e6
 MATVEC_RATE = 4e8
