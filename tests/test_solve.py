@@ -226,3 +226,19 @@ def test_auto_method_follows_the_estimated_condition_number(write_case):
     assert method(3, 30) == "krylovschur"  # κ ≈ 40
     assert method(3, 45) == "gd-hypre"  # κ ≈ 90: in 3-D the products cost more, the crossover is lower
     assert method(2, 300, periodic=False) == "gd-hypre"
+
+
+@pytest.mark.parametrize("tol", [1e-6, 1e-10])
+def test_lambda_max_residual_tolerance_follows_the_gap(write_case, comm, tol):
+    """At the top of a jittered set the gap is a small fraction of λ_max, so the first residual
+    tolerance sqrt(tol/(2 nev)) cannot certify tol; the solve lowers it as the gap shows and
+    certifies in one attempt, the error within the estimate (against a dense eigensolve)."""
+    data = lattice_case(2, 30, jitter=0.2, seed=3)
+    data["solve"] = {"tol": tol}
+    case, res = run(write_case, data, comm)
+    exact = np.linalg.eigvalsh(brute_force_case(case))[-1]
+    s = res.solves["lambda_max"]
+    assert s["method"] == "krylovschur/shift" and s["attempts"] == 1
+    assert s["residual_tol"] < np.sqrt(tol / (2 * 3))
+    assert s["relative_error_estimate"] <= tol
+    assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)

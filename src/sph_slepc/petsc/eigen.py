@@ -92,14 +92,20 @@ def solve_extreme(
     space: list | None = None,
     ksp: PETSc.KSP | None = None,
     loose_last: float | None = None,
+    error_wanted: float | None = None,
 ):
     """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
     orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
     ``return_vector``), started from the ``initial`` vectors if given; the other converged
     eigenvectors are appended to ``space`` if given; ``ksp``, if given, is the spectral
     transformation's linear solver (shared by several solves, its preconditioner is set up by the
-    first and reused by the others: PCSetUp skips an operator whose state has not changed);
-    raises NotConvergedError naming SLEPc's reason."""
+    first and reused by the others: PCSetUp skips an operator whose state has not changed).
+    With ``loose_last``, the solve stops once all but the last of the ``nev`` values have
+    converged and the last one's relative residual is below ``loose_last`` (it is only the gap
+    of an error estimate): its Ritz value is ``next_value``.  With ``error_wanted`` (a relative
+    eigenvalue error), the residual tolerance is lowered during the solve to what the
+    nearest-gap estimate ‖r‖²/gap needs for it (``_residual_tol_follows_the_gap``).  Raises
+    NotConvergedError naming SLEPc's reason."""
     prefix = name + "_"
     n = mat.getSize()[0]
     defaults = {"eps_type": "krylovschur", "eps_tol": repr(float(tol))}
@@ -132,6 +138,8 @@ def solve_extreme(
         latest = {}
         if loose_last is not None and nev >= 2:
             _stop_at_a_loose_last_value(eps, nev, loose_last, latest)
+        elif error_wanted is not None:
+            _residual_tol_follows_the_gap(eps, error_wanted)
         eps.solve()
         reason = eps.getConvergedReason()
         n_conv = eps.getConverged()
@@ -213,6 +221,30 @@ def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict) -> No
 
     eps.setMonitor(monitor)
     eps.setStoppingTest(stopping)
+
+
+def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
+    """At every restart, the relative residual tolerance becomes at most half of
+    sqrt(error_wanted · gap/|θ_1|), the residual at which ‖r‖²/gap meets ``error_wanted``, with
+    the gap from θ_1 to the nearest other current Ritz value (converged or not: an unconverged
+    one near θ_1 may announce an eigenvalue there, so it only tightens the tolerance).  Converged
+    values are not locked, so a value that converged at a looser tolerance is refined further."""
+    def monitor(eps, its, nconv, values, errors):
+        theta = np.array([complex(v).real for v in values])
+        if len(theta) < 2 or theta[0] == 0.0:
+            return
+        distances = np.abs(theta[1:] - theta[0])
+        distances = distances[distances > 1e-11 * abs(theta[0])]
+        if not len(distances):
+            return
+        needed = 0.5 * np.sqrt(error_wanted * distances.min() / abs(theta[0]))
+        tol, max_it = eps.getTolerances()
+        if needed < tol:
+            eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)
+
+    if eps.getType() == SLEPc.EPS.Type.KRYLOVSCHUR:
+        eps.setKrylovSchurLocking(False)
+    eps.setMonitor(monitor)
 
 
 def full_spectrum(mat: PETSc.Mat) -> np.ndarray:

@@ -332,13 +332,15 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     # at the top it converged four of a Taylor–Green snapshot's cluster and missed the largest.
     eps_type = user.get(f"{name}_eps_type", user.get("eps_type", options.get("eps_type")))
     whole_shell = name == "lambda_min" and bool(initial) and eps_type in DAVIDSON
+    user_tol = f"{name}_eps_tol" in user or "eps_tol" in user
     x, others = None, []
     for attempt in range(RETRIES + 1):
         start, others = ([x] + others if x is not None else initial), []
         solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
                                  case_options={**options, "nev": nev}, user_options=user,
                                  return_vector=True, initial=start, space=others, ksp=ksp,
-                                 loose_last=LOOSE_LAST if whole_shell else None)
+                                 loose_last=LOOSE_LAST if whole_shell else None,
+                                 error_wanted=None if whole_shell or user_tol else tol)
         for y in start:
             y.destroy()
         # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
@@ -355,7 +357,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
                 single, gap = cluster, cluster_gap
         estimate = max(single, floor)
         target = max(tol * abs(value), floor)
-        log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {residual_tol:.1e}: "
+        log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {solve.tol:.1e}: "
             f"{value:.12g}, relative error estimate {estimate / abs(value):.1e} "
             f"({solve.iterations} it)")
         if f"{name}_eps_tol" in user or "eps_tol" in user:
@@ -373,6 +375,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
                 f"error estimate {estimate / abs(value):.1e} is still above tol {tol:g} (the eigenvalues "
                 f"near it are not resolved); raise -{name}_eps_nev or loosen solve.tol"
             )
+        residual_tol = min(residual_tol, solve.tol)  # where the solve's own tightening left it
         # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
         scale = math.sqrt(tol * abs(value) / estimate) if np.isfinite(gap) else tol * abs(value) / estimate
         residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(value), 1e-15)
