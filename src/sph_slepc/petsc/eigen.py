@@ -224,7 +224,7 @@ def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict) -> No
 
 
 def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
-    """At every restart, the relative residual tolerance becomes at most half of
+    """At every restart, the relative residual tolerance becomes at most
     sqrt(error_wanted · gap/|θ_1|), the residual at which ‖r‖²/gap meets ``error_wanted``, with
     the gap from θ_1 to the nearest other current Ritz value (converged or not: an unconverged
     one near θ_1 may announce an eigenvalue there, so it only tightens the tolerance).  Converged
@@ -237,7 +237,7 @@ def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
         distances = distances[distances > 1e-11 * abs(theta[0])]
         if not len(distances):
             return
-        needed = 0.5 * np.sqrt(error_wanted * distances.min() / abs(theta[0]))
+        needed = np.sqrt(error_wanted * distances.min() / abs(theta[0]))
         tol, max_it = eps.getTolerances()
         if needed < tol:
             eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)
