@@ -41,6 +41,16 @@ LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
 #: gd-hypre 0.85×), where the products cost 5 times more; 1-D, not measured, as 2-D.
 #: See README, "Scale", and docs/solvers.md.
 GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
+#: Search space of the λ_min solve when ``solve.lambda_min_ncv`` is 0: Krylov–Schur 32 (2-D
+#: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 16 (2-D N = 10⁶, gd-hypre,
+#: tol 1e-6: λ_min 18.9 s and a peak of 1.24 GB a rank against about 20 s and 1.41 GB with 32;
+#: 2-D N = 90 000 and 3-D N = 91 125: the same time within the noise, 5 % less memory).
+LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 16, "gd-gamg": 16}
+
+
+def lambda_min_ncv(method: str, asked: int = 0) -> int:
+    """``asked``, or ``LAMBDA_MIN_NCV`` of the λ_min method (32 for any other)."""
+    return asked or LAMBDA_MIN_NCV.get(method, 32)
 THEORY_MODES = ("auto", "off")
 FREE_SURFACE_CONDITIONS = ("neumann", "dirichlet")
 PARTICLE_KINDS = ("lattice", "file", "taylor-green", "shifted")
@@ -93,7 +103,7 @@ class SolveSpec:
     max_steps: int = 100000
     lambda_min_nev: int = 0
     lambda_max_nev: int = 0
-    lambda_min_ncv: int = 32
+    lambda_min_ncv: int = 0
     lambda_max_ncv: int = 64
     density: DensitySpec = field(default_factory=DensitySpec)
     preconditioners: tuple = ()
@@ -340,7 +350,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
         "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),
-        "lambda_min_ncv": (C.integer(16), 32, "Krylov subspace size of the λ_min solve"),
+        "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 16 for "
+                           "gd-hypre and gd-gamg)"),
         "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),
         "preconditioners": (C.names(*PRECONDITIONERS), (), "preconditioners whose M⁻¹(-L) spectrum and CG solve are studied"),

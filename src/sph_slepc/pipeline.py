@@ -13,7 +13,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from .box_modes import lowest_box_modes
-from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError
+from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError, lambda_min_ncv
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .particles import ownership_range
@@ -275,7 +275,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         with _timed(timings, "extremes", comm):
             solves, vectors = solve_extremes(
                 operator, deflation, case.solve.tol, methods,
-                {"lambda_min": case.solve.lambda_min_ncv, "lambda_max": case.solve.lambda_max_ncv},
+                {"lambda_min": lambda_min_ncv(method, case.solve.lambda_min_ncv),
+                 "lambda_max": case.solve.lambda_max_ncv},
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
                 nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles, method),
                      "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},

@@ -20,6 +20,8 @@ import math
 import os
 from dataclasses import dataclass, field
 
+from .config import lambda_min_ncv
+
 BASE = 130e6
 TREE_BYTES = 120.0
 #: Multigrid hierarchy over the matrix (BoomerAMG's with hypre's copy of the matrix; measured from the
@@ -90,7 +92,8 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
         kappa = _kappa(case, kernel)
         for name in ("lambda_min", "lambda_max"):
             method = methods[name]
-            ncv = case.solve.lambda_min_ncv if name == "lambda_min" else case.solve.lambda_max_ncv
+            ncv = (lambda_min_ncv(method, case.solve.lambda_min_ncv) if name == "lambda_min"
+                   else case.solve.lambda_max_ncv)
             # the top of a perfect lattice is a plateau (about 8 n products, measured); disorder
             # makes it a peak that converges in a few restarts
             top = 8.0 * side if p.is_perfect_periodic_lattice else 300.0
