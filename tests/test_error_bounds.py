@@ -1,13 +1,12 @@
-"""The error estimates of ``petsc/extremes.py`` against exact eigenvalues of dense symmetric
-matrices (plain NumPy, no solver): Temple's inequality for a cluster holds whenever its one
+"""The error estimates of ``error_bounds.py`` (used by ``petsc/extremes.py``) against exact
+eigenvalues of dense symmetric matrices (plain NumPy, no solver): Temple's inequality for a cluster holds whenever its one
 assumption (λ_{m+1} known from below) does, is cluster-robust, and reduces to Kato–Temple for
 one value; the starting modes of the box are the box's eigenfunctions."""
 import numpy as np
 import pytest
 
-pytest.importorskip("petsc4py")
-from sph_slepc.box_modes import lowest_box_modes  # noqa: E402
-from sph_slepc.petsc.extremes import cluster_temple_estimate, kato_temple_estimate  # noqa: E402
+from sph_slepc.box_modes import lowest_box_modes
+from sph_slepc.error_bounds import cluster_temple_estimate, kato_temple_estimate
 
 
 def ritz(a, basis):

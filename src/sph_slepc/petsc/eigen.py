@@ -14,6 +14,8 @@ import numpy as np
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
+from ..error_bounds import nearest_gap
+
 #: Option families that a plain command-line option passes on to every solve.
 SOLVER_FAMILIES = ("eps_", "st_", "ksp_", "pc_", "bv_", "ds_", "rg_", "mat_mumps_")
 
@@ -230,14 +232,11 @@ def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
     one near θ_1 may announce an eigenvalue there, so it only tightens the tolerance).  Converged
     values are not locked, so a value that converged at a looser tolerance is refined further."""
     def monitor(eps, its, nconv, values, errors):
-        theta = np.array([complex(v).real for v in values])
-        if len(theta) < 2 or theta[0] == 0.0:
+        theta = [complex(v).real for v in values]
+        gap = nearest_gap(theta)
+        if not np.isfinite(gap) or theta[0] == 0.0:
             return
-        distances = np.abs(theta[1:] - theta[0])
-        distances = distances[distances > 1e-11 * abs(theta[0])]
-        if not len(distances):
-            return
-        needed = np.sqrt(error_wanted * distances.min() / abs(theta[0]))
+        needed = np.sqrt(error_wanted * gap / abs(theta[0]))
         tol, max_it = eps.getTolerances()
         if needed < tol:
             eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)

@@ -30,6 +30,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from petsc4py import PETSc
 
+from ..error_bounds import cluster_temple_estimate, kato_temple_estimate
 from .eigen import NotConvergedError, solve_extreme
 from .lanczos import LanczosError, lanczos_extremes
 
@@ -61,8 +62,6 @@ SLEPC_FLOOR = 32.0
 #: the solve stops once the others have converged and its relative residual is below this
 #: (``cluster_temple_estimate`` takes θ − ‖r‖ for the eigenvalue it stands for).
 LOOSE_LAST = 0.05
-#: Converged values closer than this (relative) are one degenerate eigenvalue.
-DEGENERATE = 1e-11
 
 
 class SolverOptionError(ValueError):
@@ -169,30 +168,6 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     return out, vecs
 
 
-def cluster_temple_estimate(values, residuals) -> tuple[float, float]:
-    """(error estimate, gap) of ``values[0]``, the extreme of Ritz values θ_1 ≤ θ_2 ≤ … of one
-    Rayleigh–Ritz step (for the top end pass −θ), whose Ritz vectors have the residual norms
-    ``residuals`` ρ_j: Temple's inequality for a cluster (docs/solvers.md, §1),
-
-        θ_1 − λ_1 ≤ S_m (μ − θ_1) / (g² − S_m),   S_m = Σ_{j≤m} ρ_j²,  g = μ − θ_m,
-
-    for every split after m values with g > 0 and g² > S_m, μ = θ_{m+1} − ρ_{m+1} standing for λ_{m+1}
-    (the assumption: no eigenvalue below it was missed); the least over m, and ρ_1 (rigorous).
-    A near-degenerate cluster then costs nothing: the gap is the one past the whole cluster."""
-    theta = np.asarray(values, dtype=float)
-    rho = np.asarray(residuals, dtype=float)
-    best, best_gap = float(rho[0]), math.inf
-    sums = np.cumsum(rho * rho)
-    for m in range(1, len(theta)):
-        mu = theta[m] - rho[m]
-        gap = mu - theta[m - 1]
-        if gap > 0.0 and gap * gap > sums[m - 1]:
-            bound = sums[m - 1] * (mu - theta[0]) / (gap * gap - sums[m - 1])
-            if bound < best:
-                best, best_gap = float(bound), float(gap)
-    return best, best_gap
-
-
 def ritz_pairs(mat, vectors, which: str):
     """Rayleigh–Ritz of ``mat`` on the span of ``vectors`` (destroyed): (θ nearest the end
     first, the unit Ritz vectors in that order, their residual norms ‖A y − θ y‖)."""
@@ -225,23 +200,6 @@ def ritz_pairs(mat, vectors, which: str):
     for v in [*vectors, *products]:
         v.destroy()
     return theta[order], ritz, np.array(residuals)
-
-
-def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
-    """(error estimate, gap) of the extreme converged eigenvalue ``values[0]`` (converged values
-    nearest the end first): ``min(ρ, ρ²/gap)`` with the gap to the nearest converged value not
-    equal to it to rounding (an exactly degenerate copy).  ρ alone is rigorous (some eigenvalue
-    is that close); ρ²/gap assumes no eigenvalue nearer than that neighbour was missed, which
-    is why the nearest, not a farther one beyond a cluster, is taken: measured on a
-    Taylor–Green snapshot, Krylov–Schur at a loose residual had converged three of the four
-    values of the top cluster and missed the largest."""
-    theta = values[0] if len(values) else math.nan
-    distances = np.abs(np.asarray(values[1:], dtype=float) - theta)
-    distances = distances[distances > DEGENERATE * abs(theta)]
-    if not len(distances):
-        return float(rho), math.inf
-    gap = float(distances.min())
-    return float(min(rho, rho * rho / gap)), gap
 
 
 def _dense_extremes(mat, null_space, tol, vectors):
