@@ -31,7 +31,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..error_bounds import cluster_temple_estimate, kato_temple_estimate
-from .eigen import NotConvergedError, solve_extreme
+from .eigen import NotConvergedError, merged_options, solve_extreme
 from .lanczos import LanczosError, lanczos_extremes
 
 #: PETSc options of the SLEPc λ_min methods (``-lambda_min_st_pc_hypre_boomeramg_*`` and the
@@ -288,7 +288,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     # N = 40 000 set converged three members of the lowest shell and one of the next, and the
     # cluster's estimate, trusting that nothing was missed, said 1.6e-7 of an error of 6.2e-7;
     # at the top it converged four of a Taylor–Green snapshot's cluster and missed the largest.
-    eps_type = user.get(f"{name}_eps_type", user.get("eps_type", options.get("eps_type")))
+    eps_type = merged_options(f"{name}_", options, user).get(f"{name}_eps_type")
     whole_shell = name == "lambda_min" and bool(initial) and eps_type in DAVIDSON
     user_tol = f"{name}_eps_tol" in user or "eps_tol" in user
     x, others = None, []
@@ -318,7 +318,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         log(f"  {name}: {solve.method}, {solve.n_converged} converged, residual tol {solve.tol:.1e}: "
             f"{value:.12g}, relative error estimate {estimate / abs(value):.1e} "
             f"({solve.iterations} it)")
-        if f"{name}_eps_tol" in user or "eps_tol" in user:
+        if user_tol:
             if estimate > tol * abs(value):
                 log(f"  warning: {name}: with the command line's -eps_tol its error estimate "
                     f"{estimate / abs(value):.1e} is above solve.tol {tol:g}")
