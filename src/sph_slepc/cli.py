@@ -26,6 +26,15 @@ class UsageError(ValueError):
     pass
 
 
+def parse_subcommand(parser, argv: list[str]):
+    """(``parser.parse_args(argv)``, None), or (None, the exit status) when argparse answered
+    itself: 0 after ``--help``, 2 after refusing the arguments (its one-line message on stderr)."""
+    try:
+        return parser.parse_args(argv), None
+    except SystemExit as stop:
+        return None, (2 if stop.code else 0)
+
+
 def split_petsc_options(argv: list[str]) -> dict[str, str]:
     """``['-eps_tol', '1e-8', '-eps_view']`` -> ``{'eps_tol': '1e-8', 'eps_view': ''}``."""
     out, i = {}, 0

@@ -41,6 +41,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import yaml
 
+from .cli import parse_subcommand
+
 PASS, FAIL, NOT_YET = "pass", "FAIL", "not yet"
 EPS = float(np.finfo(float).eps)
 
@@ -1095,10 +1097,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--quick", action="store_true", help="the fast sizes only (well under 2 minutes)")
     ap.add_argument("--output", default=os.path.join("results", "stress"), help="folder of stress.md and stress.json")
     ap.add_argument("--only", default="", help="comma-separated words: run the probes whose name or family has one")
-    try:
-        args = ap.parse_args(argv)
-    except SystemExit as stop:
-        return 2 if stop.code else 0
+    args, status = parse_subcommand(ap, argv)
+    if args is None:
+        return status
     from mpi4py import MPI
 
     comm = MPI.COMM_WORLD

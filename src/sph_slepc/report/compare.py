@@ -21,6 +21,8 @@ import sys
 
 import numpy as np
 
+from ..cli import parse_subcommand
+
 PROG = "python -m sph_slepc compare"
 _BINS = 60
 
@@ -175,10 +177,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("files", nargs="+", help="results files (.h5)")
     parser.add_argument("--labels", help="comma-separated labels, one per file (default: the case names)")
     parser.add_argument("--output", default="compare", help="stem of the files written (default: compare)")
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:
-        return 0 if exc.code == 0 else 2
+    args, status = parse_subcommand(parser, argv)
+    if args is None:
+        return status
     labels = args.labels.split(",") if args.labels else None
     try:
         done = compare(args.files, labels, args.output)

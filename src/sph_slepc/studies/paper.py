@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
+from ..cli import parse_subcommand
+
 PROG = "python -m sph_slepc paper"
 
 #: The overlays: (file stem, title, sets), as the paper's Figs. 8–11.
@@ -388,10 +390,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--cases", default=default_cases, help="folder of the case files (default: cases/paper)")
     ap.add_argument("--output", default=os.path.join("results", "paper"), help="folder of the results (default: results/paper)")
     ap.add_argument("--quick", action="store_true", help="reduced sizes (for tests; not the paper's numbers)")
-    try:
-        args = ap.parse_args(argv)
-    except SystemExit as stop:
-        return 2 if stop.code else 0
+    args, status = parse_subcommand(ap, argv)
+    if args is None:
+        return status
     import sys
 
     from mpi4py import MPI
