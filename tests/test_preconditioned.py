@@ -230,3 +230,23 @@ def test_cg_that_does_not_converge_is_an_error(write_case, comm):
     case = load_case(write_case(case_data(["jacobi"], n=12, jitter=0.2)))
     with pytest.raises(NotConvergedError, match="jacobi: CG .* did not converge \\(DIVERGED_MAX_IT after 3 iterations"):
         run_case(case, comm, petsc_options={"precond_jacobi_ksp_max_it": "3"}, quiet=True)
+
+
+def test_a_field_rhs_leaves_the_free_surface_theory_alone(write_case, comm, tmp_path):
+    """A free-surface set read from a file with ``ppe.rhs`` a field: the free-surface estimate
+    is of the same box as without the PPE solve (the solve's rows and the theory's positions
+    are different things)."""
+    meshio = pytest.importorskip("meshio")
+    g = np.arange(12.0)
+    pts = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    path = tmp_path / "block.vtu"  # tmp_path is per process: every rank writes its own copy
+    meshio.write_points_cells(str(path), np.c_[pts, np.zeros(len(pts))], [("vertex", np.arange(len(pts))[:, None])],
+                              point_data={"u": np.sin(pts[:, 0])})
+    data = {"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
+            "output": {"plots": False}}
+    _, plain = run(write_case, data, comm)
+    data["solve"] = {"preconditioners": ["jacobi"], "ppe": {"rhs": "u"}}
+    _, with_ppe = run(write_case, data, comm)
+    np.testing.assert_allclose(with_ppe.theory["free_surface_lengths"], [12.0, 12.0])
+    np.testing.assert_allclose(with_ppe.theory["free_surface_lengths"], plain.theory["free_surface_lengths"])
+    assert with_ppe.theory["lambda_min_free_surface"] == plain.theory["lambda_min_free_surface"]

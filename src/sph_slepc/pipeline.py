@@ -243,7 +243,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
             "slepc": "%d.%d.%d" % SLEPc.Sys.getVersion(),
         },
     )
-    results.positions = _gather(comm, particles.positions(np.arange(start, end)))
+    own = particles.positions(np.arange(start, end))
+    results.positions = _gather(comm, own)
     results.volumes = _gather(comm, particles.volumes(np.arange(start, end)))
     results.source_index = getattr(particles, "source_index", None) if comm.rank == 0 else None
 
@@ -260,8 +261,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         operator, deflation = _reduced(mat, removed, labels, n_components, weights)
 
     vectors = {}
-    own = particles.positions(np.arange(start, end))
-    unknowns = own if removed is None else own[~removed]
+    unknowns = own if removed is None else own[~removed]  # positions of the operator's own rows
     if case.solve.extremes:
         method, why = lambda_min_method(case, kernel)
         top, why_top = lambda_max_method(case)
@@ -304,8 +304,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     if case.solve.preconditioners:
         rhs = None
         if case.solve.ppe.rhs != "random":  # the operator's own rows are the own particles left as unknowns
-            unknowns = np.arange(start, end) if removed is None else start + np.flatnonzero(~removed)
-            rhs = particles.point_field(case.solve.ppe.rhs, "ppe.rhs", "the PPE's right-hand side")[unknowns]
+            rows_left = np.arange(start, end) if removed is None else start + np.flatnonzero(~removed)
+            rhs = particles.point_field(case.solve.ppe.rhs, "ppe.rhs", "the PPE's right-hand side")[rows_left]
         with _timed(timings, "preconditioned", comm):
             results.preconditioned = study_preconditioners(operator, deflation, case.solve, comm, rhs=rhs,
                                                            user_options=petsc_options, log=say)
