@@ -5,6 +5,7 @@ from conftest import dense_minus_laplacian
 
 from sph_slepc.kernels import make_kernel
 from sph_slepc.laplacian import assemble_rows
+from sph_slepc.neighbours import stable_argsort
 from sph_slepc.particles import Lattice, ownership_range
 
 
@@ -100,6 +101,30 @@ def test_rows_assembled_in_blocks_equal_the_brute_force_matrix(dim, n, periodic,
     np.testing.assert_allclose(A, A.T, atol=1e-15 * np.abs(A).max())
     assert np.abs(A.sum(1)).max() < 1e-13 * np.abs(A).max()  # diagonal = minus off-diagonal sum
     assert np.all(A - np.diag(np.diag(A)) <= 0)
+
+
+@pytest.mark.parametrize("bound", [1, 2, 65535, 65536, 65537, 2**32 - 1, 2**40 + 7])
+def test_the_radix_argsort_is_numpys_stable_argsort(bound):
+    rng = np.random.default_rng(bound % 1000)
+    key = rng.integers(0, bound, 5000, dtype=np.int64)
+    key[::7] = key[0]  # ties keep their input order
+    np.testing.assert_array_equal(stable_argsort(key, bound), np.argsort(key, kind="stable"))
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_rows_do_not_depend_on_the_order_of_the_sources(periodic):
+    lat = Lattice(2, 9, periodic=periodic, jitter=0.2, seed=5)
+    kernel = make_kernel("wendland-c2", 2, 2.0)
+    N = lat.n_particles
+    s, e = ownership_range(N, 0, 2)
+    cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+    shuffled = np.random.default_rng(0).permutation(cand)
+    own = lat.positions(np.arange(s, e))
+    a = assemble_rows(kernel, lat.volume, s, own, lat.positions(cand), cand, N, lat.box)
+    b = assemble_rows(kernel, lat.volume, s, own, lat.positions(shuffled), shuffled, N, lat.box)
+    assert (a.to_scipy() != b.to_scipy()).nnz == 0
+    for ptr, idx in ((b.diag_indptr, b.diag_indices), (b.off_indptr, b.off_indices)):
+        assert all(np.all(np.diff(idx[ptr[r]:ptr[r + 1]]) > 0) for r in range(b.n_rows))
 
 
 @pytest.mark.parametrize("box", [None, (7.0, 5.0)])

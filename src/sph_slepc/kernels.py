@@ -71,18 +71,33 @@ class _Piece:
 def _wendland_piece(name: str, dim: int) -> _Piece:
     # f = (1-t)^m P(t), t = q/2: f'(q) = ½ (1-t)^(m-1) D(t), D = -m P + (1-t) P' = t E(t),
     # so f'(q)/q = ¼ (1-t)^(m-1) E(t): factored, with no cancellation near t = 1 or t = 0.
+    # The coefficients are rescaled from t to q by powers of 2 (exact), so that the matrix's
+    # hot loop (f'(q)/q of every pair) is one Horner pass and integer powers by multiplication.
     m, p = _wendland_factors(name, dim)
     dpoly = -m * p + Polynomial([1.0, -1.0]) * p.deriv()
     assert abs(dpoly.coef[0]) < 1e-12
-    pc, ec = p.coef, dpoly.coef[1:]
+    pc = p.coef * 0.5 ** np.arange(len(p.coef))
+    ec = 0.25 * dpoly.coef[1:] * 0.5 ** np.arange(len(dpoly.coef) - 1)
     polyval = np.polynomial.polynomial.polyval
     return _Piece(
         0.0,
         2.0,
-        lambda q: (1.0 - 0.5 * q) ** m * polyval(0.5 * q, pc),
-        lambda q: 0.25 * q * (1.0 - 0.5 * q) ** (m - 1) * polyval(0.5 * q, ec),
-        lambda q: 0.25 * (1.0 - 0.5 * q) ** (m - 1) * polyval(0.5 * q, ec),
+        lambda q: _power(1.0 - 0.5 * q, m) * polyval(q, pc),
+        lambda q: q * _power(1.0 - 0.5 * q, m - 1) * polyval(q, ec),
+        lambda q: _power(1.0 - 0.5 * q, m - 1) * polyval(q, ec),
     )
+
+
+def _power(x: np.ndarray, k: int) -> np.ndarray:
+    """x**k for a small integer k >= 1 by repeated squaring (NumPy's ** calls pow() for k > 2)."""
+    out, base = None, x
+    while k:
+        if k & 1:
+            out = base if out is None else out * base
+        k >>= 1
+        if k:
+            base = base * base
+    return out
 
 
 def _spline_pieces(name: str) -> list[_Piece]:
@@ -99,8 +114,8 @@ def _spline_pieces(name: str) -> list[_Piece]:
     for hi in edges:
         active = tuple((c, a) for c, a in terms if c >= hi)
         # evaluated as Σ a (c - q)^k: relative accuracy is kept up to the support edge
-        f = lambda q, t=active: sum(a * (c - q) ** k for c, a in t)  # noqa: E731
-        df = lambda q, t=active: sum(-k * a * (c - q) ** (k - 1) for c, a in t)  # noqa: E731
+        f = lambda q, t=active: sum(a * _power(c - q, k) for c, a in t)  # noqa: E731
+        df = lambda q, t=active: sum(-k * a * _power(c - q, k - 1) for c, a in t)  # noqa: E731
         g = None
         if lo == 0.0:
             # f'(0) = 0: near q = 0, f'(q)/q is the polynomial of f' without its constant term.

@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .kernels import Kernel
-from .neighbours import SourceTree, pairs_within
+from .neighbours import SourceTree, stable_argsort
 
 #: Integer type of the CSR arrays (PETSc's default 32-bit PetscInt).
 INDEX_DTYPE = np.int32
@@ -171,37 +171,34 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, 
     columns, values; the diagonal entry included) and the off-diagonal block (counts, global
     columns, values), columns sorted within each row."""
     n = len(targets)
-    i, j, r = pairs_within(targets, tree.tree, tree.radius)
+    i, j, r = tree.pairs_up_to_radius(targets)
     col = tree.index[j]
-    off = col != first_row + i  # a particle and its own images do not enter -L
-    i, j, col, r = i[off], j[off], col[off], r[off]
-    g = -2.0 * kernel.dw_over_r(r)  # G_ab
+    keep = (r < tree.radius) & (col != first_row + i)  # a particle and its own images do not enter -L
+    m = int(np.count_nonzero(keep))
+    rows = np.arange(n)
+    # the pairs, then one placeholder entry (a, a) a row for the diagonal, sorted together
+    row = np.concatenate([i[keep], rows])
+    col = np.concatenate([col[keep], first_row + rows])
+    rank = np.concatenate([tree.column_rank[j[keep]], tree.rank_of(first_row + rows)])
+    g = -2.0 * kernel.dw_over_r(r[keep])  # G_ab
+    value = np.zeros(m + n)
     if vols is None:
-        value = -volume * g
+        np.multiply(g, -volume, out=value[:m])
     else:
         own_v, src_v = vols
-        vb = src_v[tree.source[j]]
-        diagonal = np.bincount(i, weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
-        value = -np.sqrt(own_v[i] * vb) * g
-    key = i * n_global + col
-    order = np.argsort(key, kind="stable")
-    key, value = key[order], value[order]
-    if tree.repeats and len(key):  # one entry per (a, b): images of one neighbour add up
+        vb = src_v[tree.source[j[keep]]]
+        diagonal = np.bincount(row[:m], weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
+        value[:m] = -np.sqrt(own_v[row[:m]] * vb) * g
+    key = row * tree.n_sources + rank
+    order = stable_argsort(key, n * tree.n_sources)
+    row, col, value = row[order], col[order], value[order]
+    if tree.repeats:  # one entry per (a, b): images of one neighbour add up
+        key = key[order]
         first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        value = np.add.reduceat(value, first)
-        key = key[first]
-    row, col = np.divmod(key, n_global)
+        row, col, value = row[first], col[first], np.add.reduceat(value, first)
     if vols is None:
         diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
+    value[col == first_row + row] = diagonal
     local = (col >= own_start) & (col < own_end)
-    d_row, d_col, d_val = row[local], col[local], value[local]
-    d_cnt = np.bincount(d_row, minlength=n)
-    # the diagonal entry goes after the row's own columns below it
-    below = np.bincount(d_row[d_col < first_row + d_row], minlength=n)
-    at = np.concatenate([[0], np.cumsum(d_cnt)[:-1]]) + below
-    rows = np.arange(n)
-    d_col = np.insert(d_col - own_start, at, first_row - own_start + rows)
-    d_val = np.insert(d_val, at, diagonal)
-    o_row = row[~local]
-    return (d_cnt + 1, d_col.astype(INDEX_DTYPE), d_val,
-            np.bincount(o_row, minlength=n), col[~local].astype(INDEX_DTYPE), value[~local])
+    return (np.bincount(row[local], minlength=n), (col[local] - own_start).astype(INDEX_DTYPE), value[local],
+            np.bincount(row[~local], minlength=n), col[~local].astype(INDEX_DTYPE), value[~local])
