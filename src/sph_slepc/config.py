@@ -104,7 +104,7 @@ class SolveSpec:
     lambda_min_nev: int = 0
     lambda_max_nev: int = 0
     lambda_min_ncv: int = 0
-    lambda_max_ncv: int = 64
+    lambda_max_ncv: int = 40
     density: DensitySpec = field(default_factory=DensitySpec)
     preconditioners: tuple = ()
     ppe: PPESpec = field(default_factory=PPESpec)
@@ -352,7 +352,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),
         "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 16 for "
                            "gd-hypre and gd-gamg)"),
-        "lambda_max_ncv": (C.integer(16), 64, "Krylov subspace size of the λ_max solve"),
+        "lambda_max_ncv": (C.integer(16), 40, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),
         "preconditioners": (C.names(*PRECONDITIONERS), (), "preconditioners whose M⁻¹(-L) spectrum and CG solve are studied"),
         "ppe": (dict, {}, "the pressure Poisson solve of the preconditioner study"),
