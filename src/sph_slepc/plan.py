@@ -29,8 +29,8 @@ TREE_BYTES = 120.0
 AMG_FACTOR = {"gd-gamg": 2.5, "gd-hypre": 2.2}
 #: PC applications of a preconditioned Davidson λ_min solve, all its attempts, and a V-cycle in
 #: products at ``MATVEC_RATE`` (measured, jittered, tol 1e-6: 2-D N = 90 000, 90 for gd-gamg and 46
-#: for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle 0.21 s, about 6 products; GAMG's 0.27 s, 5).
-AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 6.0)}
+#: for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle 0.17 s, about 5 products; GAMG's 0.27 s, 5).
+AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 5.0)}
 #: Assembly rate, non-zeros a second per rank, and matrix-vector product rate (measured here).
 ASSEMBLY_RATE = 6e6
 MATVEC_RATE = 4e8

@@ -45,7 +45,8 @@ SLEPC_OPTIONS = {
                  "st_pc_hypre_boomeramg_coarsen_type": "HMIS", "st_pc_hypre_boomeramg_interp_type": "ext+i",
                  "st_pc_hypre_boomeramg_P_max": "4",
                  "st_pc_hypre_boomeramg_relax_type_down": "SOR/Jacobi",
-                 "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi"},
+                 "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi",
+                 "st_pc_hypre_boomeramg_no_CF": "true"},
 }
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
 #: SLEPc solvers that search the whole starting space (not only its first vector).
