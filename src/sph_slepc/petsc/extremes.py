@@ -37,7 +37,8 @@ from .lanczos import LanczosError, lanczos_extremes
 #: PETSc options of the SLEPc λ_min methods (``-lambda_min_st_pc_hypre_boomeramg_*`` and the
 #: like on the command line override them).  BoomerAMG with HMIS coarsening, ext+i interpolation
 #: and at most 4 weights a row: on 2-D N = 10⁶ jittered its V-cycle costs half of PETSc's default
-#: (Falgout, classical) for the same Davidson iterations (measured: λ_min 44 s against 82 s).
+#: (Falgout, classical) for the same Davidson iterations (measured: λ_min 44 s against 82 s);
+#: smoothing without CF-relaxation keeps the iterations and cheapens the cycle (docs/solvers.md).
 SLEPC_OPTIONS = {
     "krylovschur": {"eps_type": "krylovschur"},
     "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
