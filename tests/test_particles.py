@@ -127,6 +127,15 @@ def test_rows_do_not_depend_on_the_order_of_the_sources(periodic):
         assert all(np.all(np.diff(idx[ptr[r]:ptr[r + 1]]) > 0) for r in range(b.n_rows))
 
 
+def test_rows_refuse_sources_without_the_own_particles():
+    lat = Lattice(2, 6, jitter=0.1, seed=2)
+    kernel = make_kernel("wendland-c2", 2, 2.0)
+    N = lat.n_particles
+    cand = np.setdiff1d(lat.neighbour_candidates(0, 10, kernel.support_radius), [3])
+    with pytest.raises(ValueError, match="own particles"):
+        assemble_rows(kernel, lat.volume, 0, lat.positions(np.arange(10)), lat.positions(cand), cand, N, lat.box)
+
+
 @pytest.mark.parametrize("box", [None, (7.0, 5.0)])
 def test_file_particles_are_sorted_in_space_and_find_their_neighbours(tmp_path, box):
     meshio = pytest.importorskip("meshio")

@@ -130,6 +130,10 @@ def assemble_rows(
         raise OverflowError(f"N = {n_global} needs a PETSc built with 64-bit indices")
     per_particle = own_volumes is not None
     tree = SourceTree(source_positions, source_index, kernel.support_radius, box)
+    own_index = row_start + np.arange(n_rows)
+    if n_rows and not np.array_equal(tree.sorted_index[np.minimum(tree.rank_of(own_index), tree.n_sources - 1)],
+                                     own_index):
+        raise ValueError("the sources must contain the own particles (rows row_start ..)")
     src_vol = None if not per_particle else np.asarray(source_volumes, dtype=float)
     diag_ptr = np.zeros(n_rows + 1, dtype=np.int64)
     off_ptr = np.zeros(n_rows + 1, dtype=np.int64)

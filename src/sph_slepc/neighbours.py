@@ -85,7 +85,7 @@ def pairs_within(targets: np.ndarray, sources, radius: float):
 def stable_argsort(key: np.ndarray, key_bound: int) -> np.ndarray:
     """``np.argsort(key, kind="stable")`` for integers ``0 <= key < key_bound``, as an LSD radix
     sort in 16-bit digits (NumPy sorts ``uint16`` by radix, in linear time): 2 passes for keys
-    below 2^32, about 3 times faster than NumPy's merge sort of ``int64`` keys at 10^5 entries."""
+    below 2^32, about 3 times faster than NumPy's stable sort of ``int64`` keys at 10^5 entries."""
     order, shift = None, 0
     while order is None or (key_bound - 1) >> shift:
         digit = ((key >> shift) & 0xFFFF).astype(np.uint16)
