@@ -115,11 +115,13 @@ def _bins(values: np.ndarray) -> np.ndarray:
 
 
 def _distinct(values: np.ndarray):
-    """Distinct values of a sorted array (equal within ``_SAME`` of the largest) and their
-    multiplicities."""
+    """The groups of ``theory.distinct_values`` of a sorted array (equal within ``_SAME`` of the
+    largest): each group's mean (the marker's place) and its multiplicity."""
+    from .theory import distinct_values
+
     tol = _SAME * max(abs(values[-1]), abs(values[0]), 1e-300)
-    starts = np.r_[0, np.flatnonzero(np.diff(values) > tol) + 1]
-    counts = np.diff(np.r_[starts, len(values)])
+    _, counts = distinct_values(values, rtol=0.0, atol=tol)
+    starts = np.cumsum(counts) - counts
     return np.add.reduceat(values, starts) / counts, counts
 
 
