@@ -2,7 +2,7 @@
 independently assembled matrices; the same on 1 and 2 ranks."""
 import numpy as np
 import pytest
-from conftest import brute_force_case
+from conftest import brute_force_case, brute_force_operator
 
 from sph_slepc.config import load_case
 
@@ -242,3 +242,24 @@ def test_lambda_max_residual_tolerance_follows_the_gap(write_case, comm, tol):
     assert s["residual_tol"] < np.sqrt(tol / (2 * 3))
     assert s["relative_error_estimate"] <= tol
     assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
+
+
+@pytest.mark.parametrize("n,surface,tol", [(16, "dirichlet", 1e-4), (24, "neumann", 1e-5)])
+def test_residual_tolerance_stops_where_the_residual_alone_certifies(write_case, comm, n, surface, tol):
+    """The top two values of a free-surface hexagonal lattice are a near-degenerate pair (1.1e-6
+    and 6.5e-6 apart, relative, at n = 16 and 24), so sqrt(tol · gap/|θ|) falls below tol; there
+    ‖r‖ ≤ tol |θ| alone certifies the error, and the tolerance is not lowered past it (against a
+    dense eigensolve).  Whether the pair is resolved before the solve stops depends on the start
+    vector, and so on the ranks: when it is not, ‖r‖²/gap takes the gap past the pair and may
+    understate the error, which stays below the pair's split (and tol)."""
+    data = lattice_case(2, n, packing="hexagonal", periodic=False, free_surface=surface)
+    data["solve"] = {"tol": tol}
+    case, res = run(write_case, data, comm)
+    top = np.linalg.eigvalsh(brute_force_operator(case)[0])[::-1]
+    s = res.solves["lambda_max"]
+    assert s["method"] == "krylovschur/shift" and s["attempts"] == 1
+    assert s["residual_tol"] >= tol * (1 - 1e-12)
+    assert s["relative_error_estimate"] <= tol
+    error = abs(res.lambda_max / top[0] - 1)
+    assert error <= tol
+    assert error <= max(s["relative_error_estimate"], (top[0] - top[1]) / top[0], 1e-15)

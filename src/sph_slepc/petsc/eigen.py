@@ -227,16 +227,18 @@ def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict) -> No
 
 def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
     """At every restart, the relative residual tolerance becomes at most
-    sqrt(error_wanted · gap/|θ_1|), the residual at which ‖r‖²/gap meets ``error_wanted``, with
-    the gap from θ_1 to the nearest other current Ritz value (converged or not: an unconverged
-    one near θ_1 may announce an eigenvalue there, so it only tightens the tolerance).  Converged
-    values are not locked, so a value that converged at a looser tolerance is refined further."""
+    max(error_wanted, sqrt(error_wanted · gap/|θ_1|)), the residual at which the estimate
+    min(‖r‖, ‖r‖²/gap) meets ``error_wanted``, with the gap from θ_1 to the nearest other current
+    Ritz value (converged or not: an unconverged one near θ_1 may announce an eigenvalue there, so
+    it only tightens the tolerance; on a plateau of near-degenerate values ‖r‖ alone certifies).
+    Converged values are not locked, so a value that converged at a looser tolerance is refined
+    further."""
     def monitor(eps, its, nconv, values, errors):
         theta = [complex(v).real for v in values]
         gap = nearest_gap(theta)
         if not np.isfinite(gap) or theta[0] == 0.0:
             return
-        needed = np.sqrt(error_wanted * gap / abs(theta[0]))
+        needed = max(error_wanted, np.sqrt(error_wanted * gap / abs(theta[0])))
         tol, max_it = eps.getTolerances()
         if needed < tol:
             eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)
