@@ -259,6 +259,12 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         removed[:1] = start == 0
     if removed is not None:
         operator, deflation = _reduced(mat, removed, labels, n_components, weights)
+        # the reduced matrix is a copy: free -L and the rows' arrays it uses before the solves
+        for v in null_space:
+            v.destroy()
+        null_space, rows = [], None
+        mat.destroy()
+        _release_freed_memory()
 
     vectors = {}
     unknowns = own if removed is None else own[~removed]  # positions of the operator's own rows
@@ -341,9 +347,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
             results.eigenvectors = {k: _expand(v, kept) for k, v in results.eigenvectors.items()}
     for v in {id(v): v for v in [*vectors.values(), *null_space, *deflation]}.values():
         v.destroy()
-    if operator is not mat:
-        operator.destroy()
-    mat.destroy()
+    operator.destroy()
+    mat.destroy()  # a no-op once freed
     return results
 
 
