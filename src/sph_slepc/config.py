@@ -42,10 +42,12 @@ LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
 #: See README, "Scale", and docs/solvers.md.
 GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
 #: Search space of the λ_min solve when ``solve.lambda_min_ncv`` is 0: Krylov–Schur 32 (2-D
-#: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 16 (2-D N = 10⁶, gd-hypre,
-#: tol 1e-6: λ_min 18.9 s and a peak of 1.24 GB a rank against about 20 s and 1.41 GB with 32;
-#: 2-D N = 90 000 and 3-D N = 91 125: the same time within the noise, 5 % less memory).
-LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 16, "gd-gamg": 16}
+#: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 12, at least 2 nev (its
+#: basis and work vectors are about 4 ncv vectors: jittered, gd-hypre, against 16: 2-D N = 10⁶
+#: tol 1e-6 λ_min 14.5-14.9 s, 36 iterations, peak 1.02-1.05 GiB a rank against 14.7-15.2 s, 30,
+#: 1.09-1.10 GiB; N = 250 000 the same time, 0.335 against 0.356 GiB; N = 90 000 tol 1e-8 the same;
+#: 3-D N = 216 000, at 2 nev = 14, the same; with 32: 1.41 GB against 1.24 with 16).
+LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 12, "gd-gamg": 12}
 
 
 def lambda_min_ncv(method: str, asked: int = 0) -> int:
@@ -350,7 +352,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
         "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),
-        "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 16 for "
+        "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 12 for "
                            "gd-hypre and gd-gamg)"),
         "lambda_max_ncv": (C.integer(16), 40, "Krylov subspace size of the λ_max solve"),
         "density": (dict, {}, "spectral-density settings"),

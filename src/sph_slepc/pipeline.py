@@ -16,6 +16,7 @@ from .box_modes import lowest_box_modes
 from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError, lambda_min_ncv
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
+from .memory import release_freed_memory
 from .particles import ownership_range
 from .petsc.components import connected_components
 from .petsc.conditioning import study_preconditioners
@@ -36,17 +37,6 @@ class Reporter:
     def __call__(self, message: str) -> None:
         if not self.quiet and self.comm.rank == 0:
             print(message, flush=True)
-
-
-def _release_freed_memory() -> None:
-    """Give freed heap memory back to the system (glibc keeps the transients of the assembly and
-    the components step otherwise: measured, a copy of the rows' size stayed resident)."""
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):
-        pass
 
 
 @contextmanager
@@ -215,10 +205,10 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
     say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
 
-    _release_freed_memory()
+    release_freed_memory()
     with _timed(timings, "components", comm):
         n_components, labels = connected_components(rows, comm)
-    _release_freed_memory()
+    release_freed_memory()
     with _timed(timings, "matrix", comm):
         mat = create_matrix(rows, comm)
     say(f"  connected components: {n_components} in {timings['components']:.3f} s; PETSc matrix "
@@ -264,7 +254,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
             v.destroy()
         null_space, rows = [], None
         mat.destroy()
-        _release_freed_memory()
+        release_freed_memory()
 
     vectors = {}
     unknowns = own if removed is None else own[~removed]  # positions of the operator's own rows

@@ -7,9 +7,10 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
 * the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
-* the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of ``8 n``), the
-  multigrid hierarchy of gd-gamg or gd-hypre (``AMG_FACTOR[method]`` × the matrix; BoomerAMG's includes
-  hypre's own copy of the matrix), the dense spectrum on rank 0 (``16 N²``).
+* the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of
+  ``8 n``; about ``4 ncv`` for GD, with the products and work vectors), the multigrid hierarchy of
+  gd-gamg or gd-hypre (``AMG_FACTOR[method]`` × the matrix; BoomerAMG's includes hypre's own copy
+  of the matrix), the dense spectrum on rank 0 (``16 N²``).
 
 The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
 meant to be within a factor 1.5, to refuse runs that cannot fit instead of being killed.
@@ -103,7 +104,7 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
             elif method in AMG_FACTOR:
                 applies, cycle = AMG_APPLIES[method]
                 products = applies * (1.0 + cycle)
-                transients.append(AMG_FACTOR[method] * matrix + 2 * ncv * 8.0 * n)
+                transients.append(AMG_FACTOR[method] * matrix + 4 * ncv * 8.0 * n)  # GD: basis, products, work
             else:
                 products = 10.0 * math.sqrt(kappa) if name == "lambda_min" else top
                 transients.append(2 * ncv * 8.0 * n)

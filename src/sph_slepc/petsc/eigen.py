@@ -15,6 +15,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from ..error_bounds import nearest_gap
+from ..memory import release_freed_memory
 
 #: Option families that a plain command-line option passes on to every solve.
 SOLVER_FAMILIES = ("eps_", "st_", "ksp_", "pc_", "bv_", "ds_", "rg_", "mat_mumps_")
@@ -123,7 +124,7 @@ def solve_extreme(
         if room < 1:
             raise NotConvergedError(f"{name}: no eigenvalue left once {len(deflation)} null vectors are removed")
         nev = min(room, int(defaults.pop("nev", 1)))
-        eps.setDimensions(nev=nev, ncv=min(room, max(16, 2 * nev, int(defaults.pop("ncv", 16)))))
+        eps.setDimensions(nev=nev, ncv=min(room, max(8, 2 * nev, int(defaults.pop("ncv", 16)))))
         if deflation:
             eps.setDeflationSpace(list(deflation))
         if initial:
@@ -142,6 +143,13 @@ def solve_extreme(
             _stop_at_a_loose_last_value(eps, nev, loose_last, latest)
         elif error_wanted is not None:
             _residual_tol_follows_the_gap(eps, error_wanted)
+        if ksp is not None and eps.getST().getType() == "precond":
+            # the preconditioner set up before the solve allocates its basis, and the set-up's
+            # freed transients given back, so that the two peaks do not stack (a no-op once set
+            # up: the same operator in the same state)
+            ksp.setOperators(mat, mat)
+            ksp.getPC().setUp()
+            release_freed_memory()
         eps.solve()
         reason = eps.getConvergedReason()
         n_conv = eps.getConverged()
