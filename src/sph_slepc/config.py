@@ -42,11 +42,12 @@ LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
 #: See README, "Scale", and docs/solvers.md.
 GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
 #: Search space of the λ_min solve when ``solve.lambda_min_ncv`` is 0: Krylov–Schur 32 (2-D
-#: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 12, at least 2 nev (its
-#: basis and work vectors are about 4 ncv vectors: jittered, gd-hypre, against 16: 2-D N = 10⁶
-#: tol 1e-6 λ_min 14.5-14.9 s, 36 iterations, peak 1.02-1.05 GiB a rank against 14.7-15.2 s, 30,
-#: 1.09-1.10 GiB; N = 250 000 the same time, 0.335 against 0.356 GiB; N = 90 000 tol 1e-8 the same;
-#: 3-D N = 216 000, at 2 nev = 14, the same; with 32: 1.41 GB against 1.24 with 16).
+#: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 12 (its basis and work
+#: vectors are about 4 ncv vectors: jittered, gd-hypre, against 16: 2-D N = 10⁶ tol 1e-6 λ_min
+#: 14.5-14.9 s, 36 iterations, peak 1.02-1.05 GiB a rank against 14.7-15.2 s, 30, 1.09-1.10 GiB;
+#: N = 250 000 the same time, 0.335 against 0.356 GiB; N = 90 000 tol 1e-8 the same; with 32:
+#: 1.41 GB against 1.24 with 16).  Every solve takes at least 2 nev + 2, so 16 in 3-D (nev 7):
+#: 3-D N = 10⁶ at 14 took 44 iterations, λ_min 93 s, against 37 and 81 s at 16.
 LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 12, "gd-gamg": 12}
 
 

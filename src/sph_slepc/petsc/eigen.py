@@ -124,7 +124,7 @@ def solve_extreme(
         if room < 1:
             raise NotConvergedError(f"{name}: no eigenvalue left once {len(deflation)} null vectors are removed")
         nev = min(room, int(defaults.pop("nev", 1)))
-        eps.setDimensions(nev=nev, ncv=min(room, max(8, 2 * nev, int(defaults.pop("ncv", 16)))))
+        eps.setDimensions(nev=nev, ncv=min(room, max(8, 2 * nev + 2, int(defaults.pop("ncv", 16)))))
         if deflation:
             eps.setDeflationSpace(list(deflation))
         if initial:
