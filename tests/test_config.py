@@ -71,3 +71,25 @@ def test_the_plan_counts_the_non_zeros_of_the_matrix(comm):
         x = lat.positions(np.arange(N))
         rows = assemble_rows(kernel, 1.0, 0, x, x, np.arange(N), N, lat.box)
         assert rows.nnz / N == pytest.approx(nnz_per_row(dim, kernel.support_radius, 1.0), rel=0.05)
+
+
+def test_the_plan_counts_the_plateau_at_the_top_of_a_perfect_lattice(write_case):
+    """λ_max products in the plan: a periodic lattice's plateau by Lanczos about 8 n, a
+    free-surface lattice's by Krylov–Schur about 1.6 n^1.6 (measured, 2-D), a disordered set's
+    peak a few restarts."""
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.plan import make_plan
+
+    def products(**particles):
+        case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 500, **particles}}))
+        kernel = make_kernel("wendland-c2", 2, 2.0, case.particles.spacing)
+        top = "lanczos" if case.particles.is_perfect_periodic_lattice else "krylovschur"
+        plan = make_plan(case, kernel, 2, {"lambda_min": "gd-hypre", "lambda_max": top})
+        (what,) = [w for stage, w, _ in plan.stages if stage == "lambda_max"]
+        return float(what.split("about ")[1].split()[0])
+
+    assert products() == pytest.approx(8 * 500)
+    assert products(periodic=False) == pytest.approx(1.6 * 500**1.6, rel=1e-3)
+    assert products(periodic=False, free_surface="dirichlet") == pytest.approx(1.6 * 500**1.6, rel=1e-3)
+    assert products(jitter=0.2) == 300
+    assert products(jitter=0.2, periodic=False) == 300

@@ -95,9 +95,16 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
             method = methods[name]
             ncv = (lambda_min_ncv(method, case.solve.lambda_min_ncv) if name == "lambda_min"
                    else case.solve.lambda_max_ncv)
-            # the top of a perfect lattice is a plateau (about 8 n products, measured); disorder
-            # makes it a peak that converges in a few restarts
-            top = 8.0 * side if p.is_perfect_periodic_lattice else 300.0
+            # the top of a perfect lattice is a plateau: Lanczos on a periodic one about 8 n
+            # products, Krylov–Schur on a free-surface one about 1.6 n^1.6 (2-D, tol 1e-6,
+            # measured: 5 500, 12 700 and 39 000 products at n = 150, 250, 500); disorder makes
+            # it a peak that converges in a few restarts
+            if p.is_perfect_periodic_lattice:
+                top = 8.0 * side
+            elif p.is_perfect_lattice and method != "lanczos":
+                top = 1.6 * side**1.6
+            else:
+                top = 300.0
             if method == "lanczos":
                 products = top if name == "lambda_max" else 40.0 * math.sqrt(kappa)
                 transients.append(4 * 8.0 * n)

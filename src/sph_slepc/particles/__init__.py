@@ -14,6 +14,7 @@ The interface every kind of set offers (``Lattice``, ``FileParticles``, ``Taylor
 ``box``                                          the periodic box's side lengths (origin 0), or None
 ``extent``                                       side lengths: the box, or the bounding box of the points
 ``is_perfect_periodic_lattice``                  True when the exact lattice theory (Eq. (20)) applies
+``is_perfect_lattice``                           True for a lattice without jitter, periodic or not
 ``positions(indices) -> (len, d) array``         positions of these global indices (inside the box)
 ``volumes(indices) -> (len,) array``             the particle volumes V_b of these global indices
 ``uniform_volume -> float | None``               the volume all particles share (δr^d for uniform

@@ -110,6 +110,12 @@ class Lattice:
         """True when the exact lattice theory (Eq. (20)) applies."""
         return self.periodic and self.jitter == 0.0
 
+    @property
+    def is_perfect_lattice(self) -> bool:
+        """True without jitter, periodic or with a free surface (the top of the spectrum is then a
+        plateau of near-degenerate values)."""
+        return self.jitter == 0.0
+
     def _cells(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cell_flat, b = np.divmod(indices, self.basis_size)
         cells = np.stack(np.unravel_index(cell_flat, (self.n,) * self.dim), axis=1)
