@@ -263,3 +263,17 @@ def test_residual_tolerance_stops_where_the_residual_alone_certifies(write_case,
     error = abs(res.lambda_max / top[0] - 1)
     assert error <= tol
     assert error <= max(s["relative_error_estimate"], (top[0] - top[1]) / top[0], 1e-15)
+
+
+@pytest.mark.parametrize("eps_type", ["gd", "jd", "lobpcg"])
+def test_every_preconditioned_solver_of_the_command_line_certifies_lambda_min(write_case, comm, eps_type):
+    """``-lambda_min_eps_type`` gd, jd or lobpcg on the gd-hypre solve (its basis sized for the
+    solver: LOBPCG keeps three blocks of nev), against a dense eigensolve."""
+    data = lattice_case(2, 30, jitter=0.2, seed=11)
+    data["solve"] = {"tol": 1e-6, "lambda_min_method": "gd-hypre"}
+    case, res = run(write_case, data, comm, petsc_options={"lambda_min_eps_type": eps_type})
+    exact = np.linalg.eigvalsh(brute_force_case(case))[1]
+    s = res.solves["lambda_min"]
+    assert s["method"] == f"{eps_type}/precond/hypre"
+    assert s["relative_error_estimate"] <= 1e-6
+    assert abs(res.lambda_min / exact - 1) <= max(s["relative_error_estimate"], 1e-12)

@@ -134,6 +134,10 @@ def solve_extreme(
         eps.setOptionsPrefix(prefix)
         with options_in_database(merged_options(prefix, defaults, user_options or {})):
             eps.setFromOptions()
+        nev_now, ncv_now, _ = eps.getDimensions()
+        if eps.getType() == SLEPc.EPS.Type.LOBPCG and ncv_now < 3 * nev_now:
+            # LOBPCG's block is nev vectors and it keeps three blocks (X, W, P)
+            eps.setDimensions(nev=nev_now, ncv=min(room, 3 * nev_now))
         if ksp is not None and eps.getST().getType() == "precond":
             # the preconditioner of GD/JD/LOBPCG is built from ``mat`` itself, not from the copy
             # A − 0·I that the ST would make anew for every solve (a new matrix means a new set-up)
