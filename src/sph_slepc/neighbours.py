@@ -69,19 +69,6 @@ class SourceTree:
         return np.searchsorted(self.sorted_index, global_index)
 
 
-def pairs_within(targets: np.ndarray, sources, radius: float):
-    """All pairs (i, j, |t_i - s_j|) with distance < ``radius``: target rows i, source rows j
-    (``sources``: positions, or their cKDTree)."""
-    tree_t = cKDTree(targets)
-    tree_s = sources if isinstance(sources, cKDTree) else cKDTree(sources)
-    coo = tree_t.sparse_distance_matrix(tree_s, radius, output_type="ndarray")
-    i = coo["i"].astype(np.int64)
-    j = coo["j"].astype(np.int64)
-    r = coo["v"]
-    inside = r < radius
-    return i[inside], j[inside], r[inside]
-
-
 def stable_argsort(key: np.ndarray, key_bound: int) -> np.ndarray:
     """``np.argsort(key, kind="stable")`` for integers ``0 <= key < key_bound``, as an LSD radix
     sort in 16-bit digits (NumPy sorts ``uint16`` by radix, in linear time): 2 passes for keys

@@ -107,7 +107,7 @@ def solve_extreme(
     converged and the last one's relative residual is below ``loose_last`` (it is only the gap
     of an error estimate): its Ritz value is ``next_value``.  With ``error_wanted`` (a relative
     eigenvalue error), the residual tolerance is lowered during the solve to what the
-    nearest-gap estimate ‖r‖²/gap needs for it (``_residual_tol_follows_the_gap``).  Raises
+    nearest-gap estimate min(‖r‖, ‖r‖²/gap) needs for it (``_residual_tol_follows_the_gap``).  Raises
     NotConvergedError naming SLEPc's reason."""
     prefix = name + "_"
     n = mat.getSize()[0]
