@@ -166,3 +166,27 @@ def test_bad_kernels_are_refused():
         make_kernel("gaussian", 4, 1.0)
     with pytest.raises(ValueError, match="positive"):
         make_kernel("gaussian", 2, 0.0)
+
+
+@pytest.mark.parametrize("name,dim", ALL)
+def test_the_laplacian_moment_within_a_radius_by_quadrature(name, dim):
+    """m(ρ) = -(1/d) ∫_{|x|<ρ} r w' dx by independent quadrature; m(R) = ∫ w (= 1 but for the
+    Gaussian's truncation), and ρ(kept) inverts it."""
+    k = make_kernel(name, dim, H)
+    R = k.support_radius
+    for fraction in (0.3, 0.6, 1.0):
+        rho = fraction * R
+        expected = -radial_quad(k, lambda r: r * float(k.dw(r)), radius=rho) / dim
+        assert k.laplacian_moment_within(rho) == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    whole = k.laplacian_moment_within(R)
+    if name != "gaussian":
+        assert whole == pytest.approx(1.0, rel=1e-13)
+    else:  # by parts: ∫_{|x|<R} w dx - R w(R) S_d R^(d-1) / d
+        assert whole == pytest.approx(k.integral() - R**dim * sphere_area(dim) * float(k.w(R - 1e-12)) / dim,
+                                      rel=1e-10)
+    for kept in (0.5, 0.7, 0.9):
+        rho = k.radius_keeping_moment(kept)
+        assert 0.0 < rho < R
+        assert k.laplacian_moment_within(rho) == pytest.approx(kept * whole, rel=1e-12)
+    with pytest.raises(ValueError, match="kept fraction"):
+        k.radius_keeping_moment(1.0)

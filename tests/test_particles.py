@@ -7,6 +7,7 @@ from sph_slepc.kernels import make_kernel
 from sph_slepc.laplacian import assemble_rows
 from sph_slepc.neighbours import stable_argsort
 from sph_slepc.particles import Lattice, ownership_range
+from sph_slepc.reference import dense_symmetrised
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -185,3 +186,54 @@ def test_rows_with_per_particle_volumes_are_the_symmetrised_laplacian(periodic):
     np.testing.assert_allclose(np.linalg.eigvalsh(S), np.sort(np.linalg.eigvals(minus_L).real),
                                atol=1e-11 * np.abs(S).max())
     assert np.abs(S @ np.sqrt(V)).max() < 1e-12 * np.abs(S).max()
+
+
+@pytest.mark.parametrize("dim,n,periodic,jitter,packing,kname,h", [c for c in CASES if c[0] > 1])
+def test_truncated_rows_are_the_operator_of_the_pairs_within_the_radius(dim, n, periodic, jitter, packing, kname, h):
+    """P_ρ: Eq. (2) over the pairs (and periodic images) with r < ρ, its diagonal minus its own
+    off-diagonal sum; 0 ≤ P_ρ ≤ -L, and the rows of -L built beside it are unchanged."""
+    lat = Lattice(dim, n, periodic=periodic, jitter=jitter, packing=packing, seed=3)
+    kernel = make_kernel(kname, dim, h)
+    rho = kernel.radius_keeping_moment(0.7)
+    N = lat.n_particles
+    x = lat.positions(np.arange(N))
+    reference = dense_minus_laplacian(kernel, x, lat.volume, lat.box, radius=rho)
+    full = dense_minus_laplacian(kernel, x, lat.volume, lat.box)
+    blocks, full_blocks = [], []
+    for s, e in (ownership_range(N, rank, 3) for rank in range(3)):
+        cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+        rows = assemble_rows(kernel, lat.volume, s, x[s:e], lat.positions(cand), cand, N, lat.box,
+                             truncation_radius=rho)
+        blocks.append(rows.truncated.to_scipy().toarray())
+        full_blocks.append(rows.to_scipy().toarray())
+    P, A = np.vstack(blocks), np.vstack(full_blocks)
+    scale = np.abs(full).max()
+    np.testing.assert_allclose(A, full, rtol=0, atol=1e-13 * scale)
+    np.testing.assert_allclose(P, reference, rtol=0, atol=1e-13 * scale)
+    assert np.count_nonzero(P) < np.count_nonzero(A)
+    assert np.abs(P.sum(1)).max() < 1e-13 * scale
+    assert np.linalg.eigvalsh(P).min() > -1e-12 * scale
+    assert np.linalg.eigvalsh(A - P).min() > -1e-12 * scale
+
+
+def test_truncated_rows_with_per_particle_volumes_keep_the_null_vector():
+    lat = Lattice(2, 7, periodic=True, jitter=0.2, seed=5)
+    kernel = make_kernel("wendland-c2", 2, 1.5)
+    rho = kernel.radius_keeping_moment(0.6)
+    N = lat.n_particles
+    x = lat.positions(np.arange(N))
+    V = np.random.default_rng(1).uniform(0.75, 1.25, N)
+    _, S_ref = dense_symmetrised(kernel, x, V, lat.box, radius=rho)
+    _, S_full = dense_symmetrised(kernel, x, V, lat.box)
+    blocks = []
+    for rank in range(2):
+        s, e = ownership_range(N, rank, 2)
+        cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+        rows = assemble_rows(kernel, None, s, x[s:e], x[cand], cand, N, lat.box,
+                             own_volumes=V[s:e], source_volumes=V[cand], truncation_radius=rho)
+        blocks.append(rows.truncated.to_scipy().toarray())
+    P = np.vstack(blocks)
+    scale = np.abs(S_full).max()
+    np.testing.assert_allclose(P, S_ref, rtol=0, atol=1e-13 * scale)
+    assert np.abs(P @ np.sqrt(V)).max() < 1e-12 * scale
+    assert np.linalg.eigvalsh(S_full - P).min() > -1e-12 * scale

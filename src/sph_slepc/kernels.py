@@ -270,6 +270,35 @@ class Kernel:
         r, wt = self.radial_nodes()
         return float(-2.0 * self.sigma2 * np.sum(wt * self.dw_over_r(r)))
 
+    def laplacian_moment_within(self, radius: float) -> float:
+        """m(ρ) = -(1/d) ∫_{|x|<ρ} r w'(r) dx: the part of the pairs within ρ in the long-wave
+        limit of Eq. (2)'s operator, whose whole is m(R) = ∫ w dx = 1 (by parts; the Gaussian's
+        truncation loses a little).  Pairs beyond ρ carry 1 - m(ρ) of -L's action on smooth fields."""
+        if self.name == "gaussian":
+            bounds = [(0.0, GAUSSIAN_TRUNCATION)]
+        else:
+            bounds = [(p.lo, p.hi) for p in self._pieces]
+        total = 0.0
+        for lo, hi in bounds:
+            hi = min(hi * self.h, radius)
+            if hi <= lo * self.h:
+                continue
+            r, wq = gauss_legendre(lo * self.h, hi, 64)
+            total += float(np.sum(wq * sphere_area(self.dim) * r ** self.dim * self.dw(r)))
+        return -total / self.dim
+
+    def radius_keeping_moment(self, kept: float) -> float:
+        """The radius ρ within which the pairs carry the fraction ``kept`` of m(R)
+        (``laplacian_moment_within``), by bisection."""
+        if not 0.0 < kept < 1.0:
+            raise ValueError(f"the kept fraction must lie in (0, 1), not {kept!r}")
+        whole = self.laplacian_moment_within(self.support_radius)
+        lo, hi = 0.0, self.support_radius
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.laplacian_moment_within(mid) < kept * whole else (lo, mid)
+        return 0.5 * (lo + hi)
+
     def integral(self, truncated: bool = True) -> float:
         """∫_{R^d} w (1 for the polynomial kernels; the Gaussian's truncation loses 1e-3)."""
         r, wt = self.radial_nodes(truncated=truncated)

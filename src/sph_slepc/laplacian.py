@@ -53,6 +53,7 @@ class LocalRows:
     off_data: np.ndarray
     null_weights: np.ndarray | None = None  # V_a^½ of the own rows (per-particle volumes), else None
     handed_to_petsc: bool = False
+    truncated: "LocalRows | None" = None  # the rows of P_ρ (``assemble_rows``' ``truncation_radius``)
 
     @property
     def n_rows(self) -> int:
@@ -119,12 +120,19 @@ def assemble_rows(
     box=None,
     own_volumes: np.ndarray | None = None,
     source_volumes: np.ndarray | None = None,
+    truncation_radius: float | None = None,
 ) -> LocalRows:
     """Rows of -L (uniform ``volume``), or of its symmetrised form S when ``own_volumes`` and
     ``source_volumes`` are given, for the particles ``own_positions`` (global rows
     ``row_start ..``), with neighbours taken from ``source_positions`` (global indices
     ``source_index``; they must contain every particle within the support, the own ones
-    included).  ``box`` makes the set periodic (positions inside ``[0, box)``)."""
+    included).  ``box`` makes the set periodic (positions inside ``[0, box)``).
+
+    With ``truncation_radius`` ρ, the same pass also builds the rows of P_ρ (``.truncated``): the
+    pairs with r_ab < ρ only and the diagonal of those alone, Eq. (2) with the kernel cut at ρ, so
+    that P_ρ has -L's null vector and 0 ≤ P_ρ ≤ -L (-L - P_ρ is the operator of the pairs beyond ρ,
+    a weighted graph Laplacian: positive semi-definite).  It is the multigrid's matrix for λ_min
+    (docs/solvers.md)."""
     n_rows = len(own_positions)
     if n_global > np.iinfo(INDEX_DTYPE).max:
         raise OverflowError(f"N = {n_global} needs a PETSc built with 64-bit indices")
@@ -137,43 +145,65 @@ def assemble_rows(
     src_vol = None if not per_particle else np.asarray(source_volumes, dtype=float)
     diag_ptr = np.zeros(n_rows + 1, dtype=np.int64)
     off_ptr = np.zeros(n_rows + 1, dtype=np.int64)
-    diag_j, diag_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
-    off_j, off_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+    null_weights = None if not per_particle else np.sqrt(np.asarray(own_volumes, dtype=float))
+    outputs = [_SplitRows(n_rows) for _ in range(1 if truncation_radius is None else 2)]
     own_end = row_start + n_rows
     start, block = 0, 256  # the first block measures the pairs per row
     while start < n_rows:
         stop = min(n_rows, start + block)
         vols = None if not per_particle else (np.asarray(own_volumes[start:stop], dtype=float), src_vol)
-        d_cnt, d_col, d_val, o_cnt, o_col, o_val = _block_rows(
-            kernel, volume, row_start + start, own_positions[start:stop], tree, n_global,
-            row_start, own_end, vols,
-        )
+        parts = _block_rows(kernel, volume, row_start + start, own_positions[start:stop], tree, n_global,
+                            row_start, own_end, vols, truncation_radius)
+        for out, part in zip(outputs, parts):
+            out.add(start, stop, n_rows, part)
+        per_row = max(1.0, (len(parts[0][2]) + len(parts[0][5])) / (stop - start))
+        start, block = stop, max(16, int(BLOCK_PAIRS / per_row))
+    rows = outputs[0].final(row_start, n_global, null_weights)
+    if truncation_radius is not None:
+        rows.truncated = outputs[1].final(row_start, n_global, null_weights)
+    return rows
+
+
+class _SplitRows:
+    """The split CSR arrays of ``assemble_rows``, filled a block of rows at a time."""
+
+    def __init__(self, n_rows: int):
+        self.diag_ptr = np.zeros(n_rows + 1, dtype=np.int64)
+        self.off_ptr = np.zeros(n_rows + 1, dtype=np.int64)
+        self.diag_j, self.diag_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+        self.off_j, self.off_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+
+    def add(self, start: int, stop: int, n_rows: int, part) -> None:
+        d_cnt, d_col, d_val, o_cnt, o_col, o_val = part
         if start == 0:  # reserve for the whole rank from the first block's density
             scale = 1.05 * n_rows / (stop - start)
-            diag_j.reserve(int(scale * len(d_col)) + 4096), diag_v.reserve(int(scale * len(d_col)) + 4096)
-            off_j.reserve(int(scale * len(o_col)) + 4096), off_v.reserve(int(scale * len(o_col)) + 4096)
-        diag_ptr[start + 1:stop + 1] = d_cnt
-        off_ptr[start + 1:stop + 1] = o_cnt
-        diag_j.extend(d_col), diag_v.extend(d_val)
-        off_j.extend(o_col), off_v.extend(o_val)
-        per_row = max(1.0, (len(d_val) + len(o_val)) / (stop - start))
-        start, block = stop, max(16, int(BLOCK_PAIRS / per_row))
-    np.cumsum(diag_ptr, out=diag_ptr)
-    np.cumsum(off_ptr, out=off_ptr)
-    if max(diag_ptr[-1], off_ptr[-1]) > np.iinfo(INDEX_DTYPE).max:
-        raise OverflowError(f"{diag_ptr[-1] + off_ptr[-1]} non-zeros on one rank: use more ranks")
-    return LocalRows(
-        row_start, n_global,
-        diag_ptr.astype(INDEX_DTYPE), diag_j.final(), diag_v.final(),
-        off_ptr.astype(INDEX_DTYPE), off_j.final(), off_v.final(),
-        null_weights=None if not per_particle else np.sqrt(np.asarray(own_volumes, dtype=float)),
-    )
+            for array, size in ((self.diag_j, len(d_col)), (self.diag_v, len(d_col)),
+                                (self.off_j, len(o_col)), (self.off_v, len(o_col))):
+                array.reserve(int(scale * size) + 4096)
+        self.diag_ptr[start + 1:stop + 1] = d_cnt
+        self.off_ptr[start + 1:stop + 1] = o_cnt
+        self.diag_j.extend(d_col), self.diag_v.extend(d_val)
+        self.off_j.extend(o_col), self.off_v.extend(o_val)
+
+    def final(self, row_start: int, n_global: int, null_weights) -> LocalRows:
+        np.cumsum(self.diag_ptr, out=self.diag_ptr)
+        np.cumsum(self.off_ptr, out=self.off_ptr)
+        if max(self.diag_ptr[-1], self.off_ptr[-1]) > np.iinfo(INDEX_DTYPE).max:
+            raise OverflowError(f"{self.diag_ptr[-1] + self.off_ptr[-1]} non-zeros on one rank: use more ranks")
+        return LocalRows(
+            row_start, n_global,
+            self.diag_ptr.astype(INDEX_DTYPE), self.diag_j.final(), self.diag_v.final(),
+            self.off_ptr.astype(INDEX_DTYPE), self.off_j.final(), self.off_v.final(),
+            null_weights=null_weights,
+        )
 
 
-def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, own_start, own_end, vols):
+def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, own_start, own_end, vols,
+                truncation_radius=None):
     """Rows ``first_row ..`` of -L (or S) split into the diagonal block (per-row counts, local
     columns, values; the diagonal entry included) and the off-diagonal block (counts, global
-    columns, values), columns sorted within each row."""
+    columns, values), columns sorted within each row; a list of that one split, and with
+    ``truncation_radius`` the split of P_ρ's rows after it."""
     n = len(targets)
     i, j, r = tree.pairs_up_to_radius(targets)
     col = tree.index[j]
@@ -186,23 +216,44 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, 
     rank = np.concatenate([tree.column_rank[j[keep]], tree.rank_of(first_row + rows)])
     g = -2.0 * kernel.dw_over_r(r[keep])  # G_ab
     value = np.zeros(m + n)
+    inside = None if truncation_radius is None else np.r_[r[keep] < truncation_radius, np.zeros(n, dtype=bool)]
     if vols is None:
         np.multiply(g, -volume, out=value[:m])
     else:
         own_v, src_v = vols
         vb = src_v[tree.source[j[keep]]]
         diagonal = np.bincount(row[:m], weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
+        if inside is not None:
+            diagonal_inside = np.bincount(row[:m], weights=np.where(inside[:m], g * vb, 0.0), minlength=n)
         value[:m] = -np.sqrt(own_v[row[:m]] * vb) * g
     key = row * tree.n_sources + rank
     order = stable_argsort(key, n * tree.n_sources)
     row, col, value = row[order], col[order], value[order]
+    value_inside = None if inside is None else np.where(inside[order], value, 0.0)
     if tree.repeats:  # one entry per (a, b): images of one neighbour add up
         key = key[order]
         first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
         row, col, value = row[first], col[first], np.add.reduceat(value, first)
+        if inside is not None:
+            inside = np.logical_or.reduceat(inside[order], first)
+            value_inside = np.add.reduceat(value_inside, first)
+    elif inside is not None:
+        inside = inside[order]
+    on_diagonal = col == first_row + row
     if vols is None:
         diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
-    value[col == first_row + row] = diagonal
+    value[on_diagonal] = diagonal
     local = (col >= own_start) & (col < own_end)
+    splits = [_split(row, col, value, local, n, own_start)]
+    if inside is not None:
+        if vols is None:
+            diagonal_inside = -np.bincount(row, weights=value_inside, minlength=n)
+        value_inside[on_diagonal] = diagonal_inside
+        inside |= on_diagonal
+        splits.append(_split(row[inside], col[inside], value_inside[inside], local[inside], n, own_start))
+    return splits
+
+
+def _split(row, col, value, local, n, own_start):
     return (np.bincount(row[local], minlength=n), (col[local] - own_start).astype(INDEX_DTYPE), value[local],
             np.bincount(row[~local], minlength=n), col[~local].astype(INDEX_DTYPE), value[~local])

@@ -9,10 +9,11 @@ import math
 import numpy as np
 
 
-def _pair_sums(kernel, x: np.ndarray, box) -> np.ndarray:
-    """G_ab = Σ_images −2 w'(r)/r for a ≠ b (a particle's own images cancel in −L)."""
+def _pair_sums(kernel, x: np.ndarray, box, radius=None) -> np.ndarray:
+    """G_ab = Σ_images −2 w'(r)/r for a ≠ b over the images within ``radius`` (default: the
+    support R; a particle's own images cancel in −L)."""
     n, dim = x.shape
-    R = kernel.support_radius
+    R = kernel.support_radius if radius is None else min(radius, kernel.support_radius)
     if box is None:
         shifts = np.zeros((1, dim))
     else:
@@ -30,18 +31,20 @@ def _pair_sums(kernel, x: np.ndarray, box) -> np.ndarray:
     return G
 
 
-def dense_symmetrised(kernel, positions, volumes, box=None) -> tuple[np.ndarray, np.ndarray]:
+def dense_symmetrised(kernel, positions, volumes, box=None, radius=None) -> tuple[np.ndarray, np.ndarray]:
     """(−L = D − G diag(V), S = D − V^½ G V^½), D_a = Σ_b G_ab V_b: Eq. (1) without the
-    constant-volume assumption, and its symmetric similar matrix S = V^½ (−L) V^-½."""
+    constant-volume assumption, and its symmetric similar matrix S = V^½ (−L) V^-½ (the pairs
+    within ``radius`` only, if given)."""
     x = np.asarray(positions, dtype=float)
     V = np.asarray(volumes, dtype=float)
-    G = _pair_sums(kernel, x, box)
+    G = _pair_sums(kernel, x, box, radius)
     D = np.diag(G @ V)
     root = np.sqrt(V)
     return D - G * V[None, :], D - root[:, None] * G * root[None, :]
 
 
-def dense_minus_laplacian(kernel, positions, volume, box=None) -> np.ndarray:
-    """−L of Eqs. (1)-(2) with one volume V for every particle: W = V G, −L = diag(Σ W) − W."""
-    W = volume * _pair_sums(kernel, np.asarray(positions, dtype=float), box)
+def dense_minus_laplacian(kernel, positions, volume, box=None, radius=None) -> np.ndarray:
+    """−L of Eqs. (1)-(2) with one volume V for every particle: W = V G, −L = diag(Σ W) − W
+    (the pairs within ``radius`` only, if given)."""
+    W = volume * _pair_sums(kernel, np.asarray(positions, dtype=float), box, radius)
     return np.diag(W.sum(1)) - W
