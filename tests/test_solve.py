@@ -277,3 +277,62 @@ def test_every_preconditioned_solver_of_the_command_line_certifies_lambda_min(wr
     assert s["method"] == f"{eps_type}/precond/hypre"
     assert s["relative_error_estimate"] <= 1e-6
     assert abs(res.lambda_min / exact - 1) <= max(s["relative_error_estimate"], 1e-12)
+
+
+TRUNCATED = [
+    (2, 30, {"jitter": 0.2, "seed": 11}, "gd-hypre", "deflate"),
+    (2, 24, {"jitter": 0.2, "seed": 4}, "gd-gamg", "deflate"),
+    (2, 24, {"periodic": False, "free_surface": "dirichlet"}, "gd-hypre", "deflate"),
+    (2, 20, {"jitter": 0.1, "seed": 2}, "gd-hypre", "pin"),
+    (3, 9, {"jitter": 0.2, "seed": 5}, "gd-hypre", "deflate"),
+]
+
+
+@pytest.mark.parametrize("dim,n,particles,method,constant_mode", TRUNCATED)
+def test_the_multigrid_built_from_the_truncated_matrix_certifies_lambda_min(write_case, comm, dim, n, particles,
+                                                                          method, constant_mode):
+    """gd-hypre and gd-gamg build their multigrid from P_ρ (the pairs within ρ, 0.7 of -L's
+    long-wave moment): a sparser matrix, while the eigenvalue is still that of -L (or of its
+    Dirichlet or pinned reduction), against a dense eigensolve."""
+    data = lattice_case(dim, n, **particles)
+    data["solve"] = {"tol": 1e-8, "lambda_min_method": method, "constant_mode": constant_mode}
+    case, res = run(write_case, data, comm)
+    a, surface = brute_force_operator(case)
+    if constant_mode == "pin":
+        a = a[1:, 1:]
+    dense = np.linalg.eigvalsh(a)
+    exact = dense[0] if surface is not None or constant_mode == "pin" else dense[1]
+    s = res.solves["lambda_min"]
+    kernel = make_kernel("wendland-c2", dim, 2.0)
+    assert s["method"] == f"gd/precond/{method[3:]}"
+    assert s["pc_matrix_radius"] == pytest.approx(kernel.radius_keeping_moment(0.7), rel=1e-12)
+    assert 0 < s["pc_matrix_nnz"] < 0.6 * res.nnz
+    assert s["relative_error_estimate"] <= 1e-8
+    assert abs(res.lambda_min / exact - 1) <= max(s["relative_error_estimate"], 1e-13)
+
+
+def test_the_multigrid_falls_back_to_the_operator_when_the_truncation_strips_a_particle(write_case, comm):
+    """``lambda_min_pc_moment`` so small that ρ is below the nearest-neighbour distance: P_ρ
+    would be zero, so the multigrid is built from -L itself (and ``1`` asks for that outright);
+    the same λ_min all three ways."""
+    values = {}
+    for moment in (0.7, 0.01, 1.0):
+        data = lattice_case(2, 24, jitter=0.2, seed=3)
+        data["solve"] = {"tol": 1e-9, "lambda_min_method": "gd-hypre", "lambda_min_pc_moment": moment}
+        case, res = run(write_case, data, comm)
+        s = res.solves["lambda_min"]
+        assert (s["pc_matrix_nnz"] > 0) == (moment == 0.7)
+        assert np.isnan(s["pc_matrix_radius"]) == (moment != 0.7)
+        values[moment] = res.lambda_min
+    exact = np.linalg.eigvalsh(brute_force_case(case))[1]
+    for value in values.values():
+        assert value == pytest.approx(exact, rel=1e-9)
+
+
+def test_the_truncated_matrix_is_not_built_for_a_solver_without_its_preconditioner(write_case, comm):
+    data = lattice_case(2, 24, jitter=0.2, seed=3)
+    data["solve"] = {"tol": 1e-8, "lambda_min_method": "gd-hypre"}
+    case, res = run(write_case, data, comm, petsc_options={"lambda_min_eps_type": "krylovschur"})
+    s = res.solves["lambda_min"]
+    assert s["method"] == "krylovschur/shift" and s["pc_matrix_nnz"] == -1
+    assert res.lambda_min == pytest.approx(np.linalg.eigvalsh(brute_force_case(case))[1], rel=1e-8)

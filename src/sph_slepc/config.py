@@ -108,6 +108,7 @@ class SolveSpec:
     lambda_max_nev: int = 0
     lambda_min_ncv: int = 0
     lambda_max_ncv: int = 40
+    lambda_min_pc_moment: float = 0.7
     density: DensitySpec = field(default_factory=DensitySpec)
     preconditioners: tuple = ()
     ppe: PPESpec = field(default_factory=PPESpec)
@@ -356,6 +357,9 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 12 for "
                            "gd-hypre and gd-gamg)"),
         "lambda_max_ncv": (C.integer(16), 40, "Krylov subspace size of the λ_max solve"),
+        "lambda_min_pc_moment": (C.number(0, 1, lo_open=True), 0.7,
+                                 "share of -L's long-wave moment kept by the matrix that gd-hypre and gd-gamg build "
+                                 "their multigrid from (the pairs within ρ; 1: -L itself)"),
         "density": (dict, {}, "spectral-density settings"),
         "preconditioners": (C.names(*PRECONDITIONERS), (), "preconditioners whose M⁻¹(-L) spectrum and CG solve are studied"),
         "ppe": (dict, {}, "the pressure Poisson solve of the preconditioner study"),

@@ -21,11 +21,15 @@ from .particles import ownership_range
 from .petsc.components import connected_components
 from .petsc.conditioning import study_preconditioners
 from .petsc.eigen import NotConvergedError, full_spectrum
-from .petsc.extremes import STARTED_FROM_BOX_MODES, solve_extremes
+from .petsc.extremes import DAVIDSON, PRECONDITIONED, STARTED_FROM_BOX_MODES, solve_extremes
 from .petsc.matrix import constant_vector, create_matrix, indicator_vectors
 from .petsc.spectrum import gershgorin_upper, kpm_density
 from .results import Results
 from .surface import surface_measure
+
+#: P_ρ is used only when it keeps at least this share of every particle's diagonal (a sparse
+#: disordered set can leave a particle with few pairs within ρ, P_ρ then near singular there).
+MIN_KEPT_DIAGONAL = 0.5
 
 
 class Reporter:
@@ -55,9 +59,10 @@ def _vector_on_root(vec: PETSc.Vec, comm: MPI.Comm) -> np.ndarray | None:
     return _gather(comm, vec.getArray().copy())
 
 
-def local_rows(particles, kernel, comm: MPI.Comm) -> LocalRows:
+def local_rows(particles, kernel, comm: MPI.Comm, truncation_radius: float | None = None) -> LocalRows:
     """This rank's rows of -L (Eqs. (1)-(2)), from its own particles and their halo; with
-    per-particle volumes, the rows of the symmetrised S (see ``laplacian``)."""
+    per-particle volumes, the rows of the symmetrised S (see ``laplacian``); with
+    ``truncation_radius`` ρ, those of P_ρ as well (``rows.truncated``)."""
     start, end = ownership_range(particles.n_particles, comm.rank, comm.size)
     candidates = particles.neighbour_candidates(start, end, kernel.support_radius)
     uniform = particles.uniform_volume
@@ -68,6 +73,7 @@ def local_rows(particles, kernel, comm: MPI.Comm) -> LocalRows:
     return assemble_rows(
         kernel, uniform, start, particles.positions(np.arange(start, end)),
         particles.positions(candidates), candidates, particles.n_particles, particles.box, **volumes,
+        truncation_radius=truncation_radius,
     )
 
 
@@ -200,10 +206,23 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         say(f"  free surface: {n_surface} particles by {_surface_rule(case)} in {timings['surface']:.3f} s; "
             f"p = 0 on them (Dirichlet): their rows and columns removed, {n_global - n_surface} unknowns")
 
+    radius = preconditioner_radius(case, kernel, petsc_options)
     with _timed(timings, "assembly", comm):
-        rows = local_rows(particles, kernel, comm)
+        rows = local_rows(particles, kernel, comm, radius)
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
     say(f"  assembled -L: {nnz} non-zeros ({nnz / n_global:.1f} a row) in {timings['assembly']:.3f} s")
+    pc_nnz = -1
+    if rows.truncated is not None:
+        kept = comm.allreduce(smallest_kept_diagonal(rows), op=MPI.MIN)
+        if kept < MIN_KEPT_DIAGONAL:
+            say(f"  P_ρ (the pairs within ρ = {radius / particles.spacing:.3g} δr) keeps only {kept:.2f} of some "
+                f"particle's diagonal (below {MIN_KEPT_DIAGONAL:g}): the multigrid is built from -L itself")
+            rows.truncated, radius = None, None
+        else:
+            pc_nnz = comm.allreduce(rows.truncated.nnz, op=MPI.SUM)
+            say(f"  the multigrid's matrix P_ρ: the pairs within ρ = {radius / particles.spacing:.3g} δr "
+                f"({case.solve.lambda_min_pc_moment:g} of -L's long-wave moment), {pc_nnz} non-zeros "
+                f"({pc_nnz / nnz:.2f} of -L's)")
 
     release_freed_memory()
     with _timed(timings, "components", comm):
@@ -211,6 +230,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     release_freed_memory()
     with _timed(timings, "matrix", comm):
         mat = create_matrix(rows, comm)
+        pc_mat = None if rows.truncated is None else create_matrix(rows.truncated, comm)
+        rows.truncated = None  # its arrays now belong to pc_mat, freed with it
     say(f"  connected components: {n_components} in {timings['components']:.3f} s; PETSc matrix "
         f"({comm.allreduce(rows.nbytes, op=MPI.SUM) / 2**20:.0f} MiB, the rows' own arrays) in {timings['matrix']:.3f} s")
     if n_components > 1:
@@ -249,6 +270,12 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         removed[:1] = start == 0
     if removed is not None:
         operator, deflation = _reduced(mat, removed, labels, n_components, weights)
+        if pc_mat is not None:  # the same rows and columns removed from P_ρ
+            reduced_pc, its_null = _reduced(pc_mat, removed, labels, n_components, weights)
+            for v in its_null:
+                v.destroy()
+            pc_mat.destroy()
+            pc_mat = reduced_pc
         # the reduced matrix is a copy: free -L and the rows' arrays it uses before the solves
         for v in null_space:
             v.destroy()
@@ -276,8 +303,14 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 user_options=petsc_options, vectors=case.output.eigenvectors, max_steps=case.solve.max_steps,
                 nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles, method),
                      "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},
-                log=say, initial=initial,
+                log=say, initial=initial, preconditioner_mat=pc_mat,
             )
+        if pc_mat is not None:
+            pc_mat.destroy()
+            pc_mat = None
+            if methods["lambda_min"] in PRECONDITIONED:
+                solves["lambda_min"].pc_matrix_radius = radius
+                solves["lambda_min"].pc_matrix_nnz = pc_nnz
         for k, s in solves.items():
             timings[k] = comm.allreduce(s.seconds, op=MPI.MAX)
         results.solves = {k: v.as_dict() for k, v in solves.items()}
@@ -339,7 +372,42 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         v.destroy()
     operator.destroy()
     mat.destroy()  # a no-op once freed
+    if pc_mat is not None:
+        pc_mat.destroy()
     return results
+
+
+def preconditioner_radius(case: Case, kernel, petsc_options: dict | None) -> float | None:
+    """ρ of P_ρ, the matrix the λ_min multigrid is built from: the radius within which the pairs
+    carry ``solve.lambda_min_pc_moment`` of -L's long-wave moment (``Kernel.radius_keeping_moment``);
+    None (the multigrid built from -L itself) when that is 1, when λ_min is not found by gd-hypre
+    or gd-gamg, or when the command line hands λ_min to another eigensolver or preconditioner."""
+    if not case.solve.extremes or case.solve.lambda_min_pc_moment >= 1.0:
+        return None
+    if lambda_min_method(case, kernel)[0] not in PRECONDITIONED:
+        return None
+    user = petsc_options or {}
+    eps_type = user.get("lambda_min_eps_type", user.get("eps_type", "gd"))
+    st_type = user.get("lambda_min_st_type", user.get("st_type", "precond"))
+    if eps_type not in DAVIDSON or st_type != "precond":
+        return None
+    return kernel.radius_keeping_moment(case.solve.lambda_min_pc_moment)
+
+
+def smallest_kept_diagonal(rows: LocalRows) -> float:
+    """min_a (P_ρ)_aa / (-L)_aa over the own rows with a neighbour (1 with none): the share of
+    each particle's coupling that P_ρ keeps."""
+    full, truncated = _diagonal(rows), _diagonal(rows.truncated)
+    coupled = full > 0.0
+    return float(np.min(truncated[coupled] / full[coupled])) if coupled.any() else 1.0
+
+
+def _diagonal(rows: LocalRows) -> np.ndarray:
+    own = np.repeat(np.arange(rows.n_rows, dtype=rows.diag_indices.dtype), np.diff(rows.diag_indptr))
+    on_diagonal = rows.diag_indices == own
+    out = np.zeros(rows.n_rows)
+    out[own[on_diagonal]] = rows.diag_data[on_diagonal]
+    return out
 
 
 def _expand(values: np.ndarray, kept: np.ndarray) -> np.ndarray:

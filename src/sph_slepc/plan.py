@@ -7,10 +7,12 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
 * the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
+* for gd-gamg and gd-hypre, P_ρ, the matrix their multigrid is built from (``12 z_ρ n``, z_ρ the
+  pairs within ρ), held until λ_min is found;
 * the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of
   ``8 n``; about ``4 ncv`` for GD, with the products and work vectors), the multigrid hierarchy of
-  gd-gamg or gd-hypre (``AMG_FACTOR[method]`` × the matrix; BoomerAMG's includes hypre's own copy
-  of the matrix), the dense spectrum on rank 0 (``16 N²``).
+  gd-gamg or gd-hypre (``AMG_FACTOR[method]`` × P_ρ; BoomerAMG's includes hypre's own copy of
+  it), the dense spectrum on rank 0 (``16 N²``).
 
 The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
 meant to be within a factor 1.5, to refuse runs that cannot fit instead of being killed.
@@ -29,8 +31,9 @@ TREE_BYTES = 120.0
 #: peaks of 2-D N = 10⁶: 1.98 and 1.37 GB a rank with a 0.28 GB share; 3-D N = 216 000 needed less).
 AMG_FACTOR = {"gd-gamg": 2.5, "gd-hypre": 2.2}
 #: PC applications of a preconditioned Davidson λ_min solve, all its attempts, and a V-cycle in
-#: products at ``MATVEC_RATE`` (measured, jittered, tol 1e-6: 2-D N = 90 000, 90 for gd-gamg and 46
-#: for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle 0.17 s, about 5 products; GAMG's 0.27 s, 5).
+#: products of its own matrix at ``MATVEC_RATE`` (measured, jittered, tol 1e-6: 2-D N = 90 000, 90
+#: for gd-gamg and 46 for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle on -L 0.17 s, about 5
+#: products; GAMG's 0.27 s, 5; on P_ρ about 5 of P_ρ's products: 2.2 of -L's in 2-D, 1.2 in 3-D).
 AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 5.0)}
 #: Assembly rate, non-zeros a second per rank, and matrix-vector product rate (measured here).
 ASSEMBLY_RATE = 6e6
@@ -110,8 +113,13 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
                 transients.append(4 * 8.0 * n)
             elif method in AMG_FACTOR:
                 applies, cycle = AMG_APPLIES[method]
-                products = applies * (1.0 + cycle)
-                transients.append(AMG_FACTOR[method] * matrix + 4 * ncv * 8.0 * n)  # GD: basis, products, work
+                moment = case.solve.lambda_min_pc_moment
+                share = 1.0 if moment >= 1.0 else min(1.0, nnz_per_row(
+                    p.dim, kernel.radius_keeping_moment(moment), p.spacing) / z)
+                products = applies * (1.0 + cycle * share)
+                pc_matrix = 0.0 if share == 1.0 else share * matrix
+                # GD: P_ρ, the hierarchy over it, the basis, products and work vectors
+                transients.append(pc_matrix + AMG_FACTOR[method] * share * matrix + 4 * ncv * 8.0 * n)
             else:
                 products = 10.0 * math.sqrt(kappa) if name == "lambda_min" else top
                 transients.append(2 * ncv * 8.0 * n)

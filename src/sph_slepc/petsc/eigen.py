@@ -96,6 +96,7 @@ def solve_extreme(
     ksp: PETSc.KSP | None = None,
     loose_last: float | None = None,
     error_wanted: float | None = None,
+    preconditioner_mat: PETSc.Mat | None = None,
 ):
     """The smallest (``which='smallest'``) or largest eigenvalue of the symmetric ``mat``,
     orthogonal to the ``deflation`` vectors, as an EigenSolve (and its unit eigenvector when
@@ -111,6 +112,7 @@ def solve_extreme(
     NotConvergedError naming SLEPc's reason."""
     prefix = name + "_"
     n = mat.getSize()[0]
+    pmat = mat if preconditioner_mat is None else preconditioner_mat
     defaults = {"eps_type": "krylovschur", "eps_tol": repr(float(tol))}
     defaults.update(case_options or {})
     eps = SLEPc.EPS().create(comm=mat.getComm())
@@ -141,7 +143,7 @@ def solve_extreme(
         if ksp is not None and eps.getST().getType() == "precond":
             # the preconditioner of GD/JD/LOBPCG is built from ``mat`` itself, not from the copy
             # A − 0·I that the ST would make anew for every solve (a new matrix means a new set-up)
-            eps.getST().setPreconditionerMat(mat)
+            eps.getST().setPreconditionerMat(pmat)
         latest = {}
         if loose_last is not None and nev >= 2:
             _stop_at_a_loose_last_value(eps, nev, loose_last, latest)
@@ -151,7 +153,7 @@ def solve_extreme(
             # the preconditioner set up before the solve allocates its basis, and the set-up's
             # freed transients given back, so that the two peaks do not stack (a no-op once set
             # up: the same operator in the same state)
-            ksp.setOperators(mat, mat)
+            ksp.setOperators(mat, pmat)
             ksp.getPC().setUp()
             release_freed_memory()
         eps.solve()

@@ -52,6 +52,8 @@ SLEPC_OPTIONS = {
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
 #: SLEPc solvers that search the whole starting space (not only its first vector).
 DAVIDSON = ("gd", "jd", "lobpcg")
+#: λ_min methods with a preconditioner (built from ``solve_extremes``' ``preconditioner_mat``).
+PRECONDITIONED = tuple(m for m, o in SLEPC_OPTIONS.items() if "st_pc_type" in o)
 #: λ_min methods started from the box's lowest modes.
 STARTED_FROM_BOX_MODES = tuple(m for m, o in SLEPC_OPTIONS.items() if o["eps_type"] in DAVIDSON)
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
@@ -96,6 +98,8 @@ class Extreme:
     matrix_size: int
     seconds: float = math.nan  # this rank's wall time of the solve (a Lanczos run for both ends: all of it)
     attempts: int = 1  # SLEPc solves run until the error estimate met tol (the first and its repeats)
+    pc_matrix_radius: float = math.nan  # ρ of P_ρ, the preconditioner's matrix (nan: the operator itself)
+    pc_matrix_nnz: int = -1  # its non-zeros (-1: the operator itself)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -107,11 +111,15 @@ def _user_picks_slepc(name: str, user: dict) -> bool:
 
 def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
                    user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
-                   nev: dict | None = None, log=None, initial: dict | None = None):
+                   nev: dict | None = None, log=None, initial: dict | None = None,
+                   preconditioner_mat: PETSc.Mat | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg`` or ``gd-hypre``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached.
-    ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors."""
+    ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors;
+    ``preconditioner_mat`` (a matrix like ``mat``: P_ρ of ``laplacian.assemble_rows``; consumed,
+    destroyed once λ_min is found) is what the λ_min solve's preconditioner is built from,
+    instead of ``mat``."""
     user = dict(user_options or {})
     initial = dict(initial or {})
     n = mat.getSize()[0]
@@ -154,6 +162,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
             )
         vecs.update(lanczos_vectors)
     for name in ("lambda_min", "lambda_max"):
+        if name == "lambda_max" and preconditioner_mat is not None:  # before λ_max's basis exists
+            preconditioner_mat.destroy()
         if methods[name] == "lanczos":
             for v in initial.pop(name, []):
                 v.destroy()
@@ -161,7 +171,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
         out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
-                                           log or (lambda message: None), initial.pop(name, []))
+                                           log or (lambda message: None), initial.pop(name, []),
+                                           preconditioner_mat if name == "lambda_min" else None)
         out[name].seconds = time.perf_counter() - t0
         if vectors:
             vecs[name] = vector
@@ -248,12 +259,13 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=()):
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None):
     """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
     ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
-    preconditioner (gd-gamg, gd-hypre) is set up once for all the repeats."""
+    preconditioner (gd-gamg, gd-hypre), built from ``pmat`` if given, is set up once for all the
+    repeats."""
     # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
     # residual below a few ε‖A‖ is reached
     floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
@@ -275,12 +287,13 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, init
     ksp = PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
     try:
         return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
-                                       list(initial))
+                                       list(initial), pmat)
     finally:
         ksp.destroy()
 
 
-def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial):
+def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial,
+                            pmat=None):
     """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
     hierarchy is built by the first attempt only)."""
@@ -298,7 +311,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         start, others = ([x] + others if x is not None else initial), []
         solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
                                  case_options={**options, "nev": nev}, user_options=user,
-                                 return_vector=True, initial=start, space=others, ksp=ksp,
+                                 return_vector=True, initial=start, space=others, ksp=ksp, preconditioner_mat=pmat,
                                  loose_last=LOOSE_LAST if whole_shell else None,
                                  error_wanted=None if whole_shell or user_tol else tol)
         for y in start:
