@@ -87,15 +87,20 @@ def pair_weights(kernel: Kernel, volume: float, r: np.ndarray) -> np.ndarray:
 
 
 class _Growing:
-    """A 1-D array filled block by block; it grows in place (``realloc``: large blocks are
-    remapped, not copied) and is trimmed to its length at the end."""
+    """A 1-D array filled block by block and trimmed to its length at the end (``realloc``).
+    Room is reserved with ``np.empty``, whose pages cost no memory until they are written, and
+    grown by a fresh array and one copy of the filled part: ``ndarray.resize`` zero-fills what
+    it adds, and growing the rows' arrays with it cost three times their size in resident
+    memory at 2-D N = 10⁶ (measured: 0.51 GiB a rank for 0.16 GiB of growth)."""
 
     def __init__(self, dtype, capacity: int = 0):
         self.array, self.length = np.empty(max(capacity, 1), dtype=dtype), 0
 
     def reserve(self, capacity: int) -> None:
         if capacity > len(self.array):
-            self.array.resize(capacity, refcheck=False)
+            grown = np.empty(capacity, dtype=self.array.dtype)
+            grown[:self.length] = self.array[:self.length]
+            self.array = grown
 
     def extend(self, values: np.ndarray) -> None:
         need = self.length + len(values)
@@ -175,11 +180,12 @@ class _SplitRows:
 
     def add(self, start: int, stop: int, n_rows: int, part) -> None:
         d_cnt, d_col, d_val, o_cnt, o_col, o_val = part
-        if start == 0:  # reserve for the whole rank from the first block's density
-            scale = 1.05 * n_rows / (stop - start)
-            for array, size in ((self.diag_j, len(d_col)), (self.diag_v, len(d_col)),
-                                (self.off_j, len(o_col)), (self.off_v, len(o_col))):
-                array.reserve(int(scale * size) + 4096)
+        if start == 0:  # room for the whole rank from the first block's density, in both blocks:
+            # the first rows may lie on the rank's edge, with most of their pairs off the rank;
+            # room never written costs no memory
+            room = int(1.1 * n_rows / (stop - start) * (len(d_col) + len(o_col))) + 4096
+            for array in (self.diag_j, self.diag_v, self.off_j, self.off_v):
+                array.reserve(room)
         self.diag_ptr[start + 1:stop + 1] = d_cnt
         self.off_ptr[start + 1:stop + 1] = o_cnt
         self.diag_j.extend(d_col), self.diag_v.extend(d_val)
@@ -229,28 +235,31 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, 
     key = row * tree.n_sources + rank
     order = stable_argsort(key, n * tree.n_sources)
     row, col, value = row[order], col[order], value[order]
-    value_inside = None if inside is None else np.where(inside[order], value, 0.0)
+    value_inside = None  # P_ρ's values where images of one neighbour lie on both sides of ρ
+    if inside is not None:
+        inside = inside[order]
     if tree.repeats:  # one entry per (a, b): images of one neighbour add up
         key = key[order]
         first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        row, col, value = row[first], col[first], np.add.reduceat(value, first)
         if inside is not None:
-            inside = np.logical_or.reduceat(inside[order], first)
-            value_inside = np.add.reduceat(value_inside, first)
-    elif inside is not None:
-        inside = inside[order]
+            value_inside = np.add.reduceat(np.where(inside, value, 0.0), first)
+            inside = np.logical_or.reduceat(inside, first)
+        row, col, value = row[first], col[first], np.add.reduceat(value, first)
     on_diagonal = col == first_row + row
     if vols is None:
         diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
     value[on_diagonal] = diagonal
     local = (col >= own_start) & (col < own_end)
     splits = [_split(row, col, value, local, n, own_start)]
-    if inside is not None:
+    if inside is not None:  # P_ρ: the entries within ρ and the diagonal, which is their own
+        kept = inside | on_diagonal
+        row, col, local, on_diagonal = row[kept], col[kept], local[kept], on_diagonal[kept]
+        value = (value if value_inside is None else value_inside)[kept]
         if vols is None:
-            diagonal_inside = -np.bincount(row, weights=value_inside, minlength=n)
-        value_inside[on_diagonal] = diagonal_inside
-        inside |= on_diagonal
-        splits.append(_split(row[inside], col[inside], value_inside[inside], local[inside], n, own_start))
+            off = ~on_diagonal
+            diagonal_inside = -np.bincount(row[off], weights=value[off], minlength=n)
+        value[on_diagonal] = diagonal_inside
+        splits.append(_split(row, col, value, local, n, own_start))
     return splits
 
 
