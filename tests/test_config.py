@@ -93,3 +93,28 @@ def test_the_plan_counts_the_plateau_at_the_top_of_a_perfect_lattice(write_case)
     assert products(periodic=False, free_surface="dirichlet") == pytest.approx(1.6 * 500**1.6, rel=1e-3)
     assert products(jitter=0.2) == 300
     assert products(jitter=0.2, periodic=False) == 300
+
+
+def test_the_plan_counts_the_multigrids_matrix(write_case):
+    """gd-hypre builds its multigrid from P_ρ (0.40 of the non-zeros in 2-D at 0.7 of the
+    moment): the plan holds P_ρ and a hierarchy over it instead of one over -L, cheaper V-cycles
+    and a longer assembly; ``lambda_min_pc_moment: 1`` is the multigrid of -L."""
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.plan import AMG_FACTOR, BASE, make_plan, nnz_per_row
+
+    def plan(moment):
+        case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 1000, "jitter": 0.2},
+                                     "solve": {"lambda_min_pc_moment": moment}}))
+        kernel = make_kernel("wendland-c2", 2, 2.0, case.particles.spacing)
+        return make_plan(case, kernel, 2, {"lambda_min": "gd-hypre", "lambda_max": "krylovschur"}), kernel
+
+    (with_p, kernel), (without, _) = plan(0.7), plan(1.0)
+    share = nnz_per_row(2, kernel.radius_keeping_moment(0.7), 1.0) / nnz_per_row(2, kernel.support_radius, 1.0)
+    assert 0.35 < share < 0.45
+    seconds = {name: {stage: t for stage, _, t in p.stages} for name, p in (("P", with_p), ("A", without))}
+    assert seconds["P"]["assembly"] == pytest.approx(seconds["A"]["assembly"] * (1 + 0.5 * share))
+    assert seconds["P"]["lambda_min"] < 0.7 * seconds["A"]["lambda_min"]
+    amg = AMG_FACTOR["gd-hypre"] * with_p.matrix_per_rank
+    assert without.memory_per_rank - with_p.memory_per_rank == pytest.approx(amg * (1 - share) - share * with_p.matrix_per_rank,
+                                                                              rel=1e-9)
+    assert with_p.memory_per_rank > BASE + with_p.matrix_per_rank

@@ -89,7 +89,14 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
     tree = TREE_BYTES * halo
     transients = [16.0 * n]  # components: labels only
     plan = Plan(N, ranks, z, matrix_per_rank=matrix)
-    plan.stages.append(("assembly", "bounded blocks into PETSc's split AIJ arrays", z * n / ASSEMBLY_RATE))
+    # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
+    moment = case.solve.lambda_min_pc_moment
+    pc_share = 0.0
+    if case.solve.extremes and methods["lambda_min"] in AMG_FACTOR and moment < 1.0:
+        pc_share = min(1.0, nnz_per_row(p.dim, kernel.radius_keeping_moment(moment), p.spacing) / z)
+    # the same pass writes P_ρ's rows: measured 18-20 % more time for a share of 0.3-0.4
+    plan.stages.append(("assembly", "bounded blocks into split AIJ arrays" + (", with P_ρ" if pc_share else ""),
+                        z * n / ASSEMBLY_RATE * (1.0 + 0.5 * pc_share)))
     plan.stages.append(("components", "neighbour graph, one scatter", z * n / (10 * ASSEMBLY_RATE)))
     matvec = z * n / MATVEC_RATE
     if case.solve.extremes:
@@ -113,11 +120,9 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
                 transients.append(4 * 8.0 * n)
             elif method in AMG_FACTOR:
                 applies, cycle = AMG_APPLIES[method]
-                moment = case.solve.lambda_min_pc_moment
-                share = 1.0 if moment >= 1.0 else min(1.0, nnz_per_row(
-                    p.dim, kernel.radius_keeping_moment(moment), p.spacing) / z)
+                share = pc_share or 1.0
                 products = applies * (1.0 + cycle * share)
-                pc_matrix = 0.0 if share == 1.0 else share * matrix
+                pc_matrix = pc_share * matrix
                 # GD: P_ρ, the hierarchy over it, the basis, products and work vectors
                 transients.append(pc_matrix + AMG_FACTOR[method] * share * matrix + 4 * ncv * 8.0 * n)
             else:
