@@ -505,6 +505,34 @@ def probe_no_neighbours(ctx):
     return rows
 
 
+@_probe("graphs", "the multigrid's matrix P_ρ on hostile sets")
+def probe_truncated_multigrid(ctx):
+    """gd-hypre and gd-gamg build their multigrid from P_ρ, the pairs within ρ: on sets with
+    several components, lone particles, a near-coincident pair or few neighbours a particle it
+    is used, or the run falls back to -L; either way λ_min and λ_max are -L's (dense)."""
+    family, name = "graphs", probe_truncated_multigrid.probe_name
+    blocks = np.concatenate([_block(5), _block(8, (1e6, -3e5)), [[40.0, 40.0], [-20.0, 3.0]]])
+    pair = np.concatenate([_block(8), _block(8)[:1] + 1e-6])
+    sparse = np.random.default_rng(7).uniform(0.0, 20.0, (400, 2))
+    sets = [
+        ("5×5 and 8×8 blocks and 2 lone particles (file), gd-hypre", blocks, None, 2.0, "gd-hypre"),
+        ("8×8 and a copy of particle 0 at 1e-6 δr (file), gd-hypre", pair, None, 2.0, "gd-hypre"),
+        ("400 uniform random points in a periodic 20² box, h/δr 1.2 (file), gd-hypre", sparse, (20.0, 20.0), 1.2,
+         "gd-hypre"),
+        ("the same, gd-gamg", sparse, (20.0, 20.0), 1.2, "gd-gamg"),
+    ]
+    rows = []
+    for case, x, box, h, method in sets:
+        r = _run(ctx, _file_case(ctx, x, h=h, box=box, solve={"tol": 1e-10, "lambda_min_method": method}))
+        row = _compare_dense(family, name, case, r, _dense_of_points(x, h=h, box=box))
+        if r.error is None:
+            nnz = r.results.solves["lambda_min"]["pc_matrix_nnz"]
+            row.observed += (f"; multigrid of P_ρ ({nnz / r.results.nnz:.2f} of the non-zeros)" if nnz > 0
+                             else "; multigrid of -L (P_ρ left a particle under half its diagonal)")
+        rows.append(row)
+    return rows
+
+
 # ------------------------------------------------------------------------------------------
 # hostile geometry
 # ------------------------------------------------------------------------------------------
