@@ -148,8 +148,6 @@ def assemble_rows(
                                      own_index):
         raise ValueError("the sources must contain the own particles (rows row_start ..)")
     src_vol = None if not per_particle else np.asarray(source_volumes, dtype=float)
-    diag_ptr = np.zeros(n_rows + 1, dtype=np.int64)
-    off_ptr = np.zeros(n_rows + 1, dtype=np.int64)
     null_weights = None if not per_particle else np.sqrt(np.asarray(own_volumes, dtype=float))
     outputs = [_SplitRows(n_rows) for _ in range(1 if truncation_radius is None else 2)]
     own_end = row_start + n_rows
