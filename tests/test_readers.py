@@ -302,3 +302,27 @@ def test_m_over_rho_volumes_through_the_pipeline_match_the_dense_symmetrised_mat
     np.testing.assert_allclose(res.eigenvalues, dense, atol=1e-10 * dense[-1])
     if comm.rank == 0:
         np.testing.assert_allclose(res.volumes, v)
+
+
+@pytest.mark.parametrize("constant_mode", ["deflate", "pin"])
+def test_m_over_rho_volumes_with_the_multigrid_of_the_truncated_matrix(files, write_case, comm, constant_mode):
+    """gd-hypre on per-particle volumes: its multigrid is built from P_ρ of S (the pairs within ρ,
+    D_a of those alone), while λ_min is S's, against a dense solve of the matrix built
+    independently."""
+    from sph_slepc.pipeline import run_case
+
+    _, _, paths = files
+    case = load_case(write_case({"particles": {"kind": "file", "path": paths["pysph-hdf5"], "dim": 2,
+                                               "spacing": 1.0, "box": list(BOX), "volumes": "m/rho"},
+                                 "solve": {"tol": 1e-9, "lambda_min_method": "gd-hypre", "constant_mode": constant_mode},
+                                 "output": {"plots": False}}))
+    res = run_case(case, comm, quiet=True)
+    p = case.particles
+    x, v = p.positions(np.arange(p.n_particles)), p.volumes(np.arange(p.n_particles))
+    _, s = dense_symmetrised(make_kernel("wendland-c2", 2, 2.0), x, v, p.box)
+    if constant_mode == "pin":
+        s = s[1:, 1:]
+    dense = np.linalg.eigvalsh(s)
+    solve = res.solves["lambda_min"]
+    assert solve["method"] == "gd/precond/hypre" and 0 < solve["pc_matrix_nnz"] < res.nnz
+    assert res.lambda_min == pytest.approx(dense[1] if constant_mode == "deflate" else dense[0], rel=1e-9)
