@@ -2,6 +2,8 @@
 eigenvalues of dense symmetric matrices (plain NumPy, no solver): Temple's inequality for a cluster holds whenever its one
 assumption (λ_{m+1} known from below) does, is cluster-robust, and reduces to Kato–Temple for
 one value; the starting modes of the box are the box's eigenfunctions."""
+import math
+
 import numpy as np
 import pytest
 
@@ -81,3 +83,17 @@ def test_box_modes_are_eigenfunctions_of_the_box(kind, expected):
         interior = (slice(2, -2), slice(2, -2))
         lap = (np.roll(f, 1, 0) + np.roll(f, -1, 0) + np.roll(f, 1, 1) + np.roll(f, -1, 1) - 4 * f) / h**2
         assert np.allclose(-lap[interior], value * f[interior], atol=1e-3 * value * np.abs(f).max())
+
+
+@pytest.mark.parametrize("rho,gap", [(1e-3, 1e-5), (1e-3, 1e-2), (1e-3, math.inf), (1e-9, 1e-6)])
+def test_the_retry_residual_meets_the_target_with_the_estimate_it_will_have(rho, gap):
+    """The residual ρ' = scale · ρ of a repeat: its estimate min(ρ', ρ'²/gap) meets the target,
+    and is not much tighter than it needs (a crowded end, ρ > gap, shrinks ρ linearly)."""
+    from sph_slepc.error_bounds import residual_scale_for
+
+    estimate, _ = kato_temple_estimate([1.0, 1.0 + gap], rho)
+    for target in (estimate / 10, estimate / 1e4):
+        new = residual_scale_for(target, rho, estimate, gap) * rho
+        after, _ = kato_temple_estimate([1.0, 1.0 + gap], new)
+        assert after <= target * (1 + 1e-12)
+        assert kato_temple_estimate([1.0, 1.0 + gap], 2 * new)[0] > target  # not twice tighter than needed

@@ -35,6 +35,20 @@ def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
     return float(min(rho, rho * rho / gap)), gap
 
 
+def residual_scale_for(target: float, rho: float, estimate: float, gap: float) -> float:
+    """ρ'/ρ for a residual ρ' whose error estimate meets ``target``, from the residual ρ and its
+    ``estimate``.  Below ρ the estimate is quadratic in it (ρ²/gap, or the cluster's Temple
+    bound): sqrt(target/estimate).  At ρ itself (no gap, or ρ > gap: a crowded end) it is
+    linear until ρ' reaches the gap: ρ' = max(target, sqrt(target · gap)), the least residual
+    with min(ρ', ρ'²/gap) ≤ target (``kato_temple_estimate``)."""
+    if rho <= 0.0 or estimate <= 0.0:
+        return 1.0
+    if estimate < rho:
+        return math.sqrt(target / estimate)
+    wanted = max(target, math.sqrt(target * gap)) if math.isfinite(gap) else target
+    return wanted / rho
+
+
 def cluster_temple_estimate(values, residuals) -> tuple[float, float]:
     """(error estimate, gap) of ``values[0]``, the extreme of Ritz values θ_1 ≤ θ_2 ≤ … of one
     Rayleigh–Ritz step (for the top end pass −θ), whose Ritz vectors have the residual norms

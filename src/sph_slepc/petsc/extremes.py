@@ -30,7 +30,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from petsc4py import PETSc
 
-from ..error_bounds import cluster_temple_estimate, kato_temple_estimate
+from ..error_bounds import cluster_temple_estimate, kato_temple_estimate, residual_scale_for
 from .eigen import NotConvergedError, merged_options, solve_extreme
 from .lanczos import LanczosError, lanczos_extremes
 
@@ -349,8 +349,8 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
                 f"near it are not resolved); raise -{name}_eps_nev or loosen solve.tol"
             )
         residual_tol = min(residual_tol, solve.tol)  # where the solve's own tightening left it
-        # the residual that would meet tol with this estimate (it scales as ρ²), with a margin
-        scale = math.sqrt(tol * abs(value) / estimate) if np.isfinite(gap) else tol * abs(value) / estimate
+        # the residual that would meet tol with this estimate, with a margin
+        scale = residual_scale_for(tol * abs(value), rho, estimate, gap)
         residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(value), 1e-15)
     for y in others:
         y.destroy()
