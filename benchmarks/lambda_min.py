@@ -7,6 +7,10 @@ machine falls on all of them alike; medians over the rounds and ratios against t
     ./run.sh python benchmarks/lambda_min.py --dim 3 --n 60 --jitter 0.2 --tol 1e-6
     ./run.sh python benchmarks/lambda_min.py --dim 2 --n 300 --variant hmis gd-hypre \\
         "-lambda_min_st_pc_hypre_boomeramg_coarsen_type HMIS -lambda_min_st_pc_hypre_boomeramg_interp_type ext+i"
+    ./run.sh python benchmarks/lambda_min.py --dim 2 --n 1000 --methods gd-hypre \\
+        --variant minus-L gd-hypre "solve.lambda_min_pc_moment=1"
+
+A variant's OPTIONS are PETSc options and ``solve.KEY=VALUE`` case settings (numbers).
 
 Each child runs the whole pipeline (``run_case``, the case of ``_util.make_case`` with
 ``solve.lambda_min_method`` set) with PETSc's log on, and reports: the λ_min stage's seconds
@@ -51,8 +55,12 @@ def run_one(args) -> None:
 
     comm = MPI.COMM_WORLD
     case = _util.make_case(args.dim, args.n, args.jitter, args.tol, name=f"lambda-min-d{args.dim}-n{args.n}")
-    case = dataclasses.replace(case, solve=dataclasses.replace(case.solve, lambda_min_method=args.method))
-    options = split_petsc_options(shlex.split(args.options))
+    tokens = shlex.split(args.options)
+    settings = dict(t[len("solve."):].split("=", 1) for t in tokens if t.startswith("solve."))
+    types = {f.name: f.type for f in dataclasses.fields(case.solve)}
+    settings = {k: (float if types[k] in (float, "float") else int)(v) for k, v in settings.items()}
+    case = dataclasses.replace(case, solve=dataclasses.replace(case.solve, lambda_min_method=args.method, **settings))
+    options = split_petsc_options([t for t in tokens if not t.startswith("solve.")])
     comm.Barrier()
     t0 = time.perf_counter()
     res = run_case(case, comm, petsc_options=options, quiet=True)
