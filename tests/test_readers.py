@@ -275,27 +275,34 @@ def test_every_format_gives_the_same_kappa(files, tmp_path, write_case, comm):
         assert kappa == pytest.approx(ref, rel=1e-12), fmt
 
 
-@pytest.mark.parametrize("constant_mode", ["deflate", "pin"])
-def test_m_over_rho_volumes_through_the_pipeline_match_the_dense_symmetrised_matrix(files, write_case, comm,
-                                                                                   constant_mode):
-    """Per-particle volumes V = m/ρ: the distributed S = D − V^½ G V^½ against a dense solve of
-    the same matrix built independently (all pairs, all images)."""
+def _m_over_rho_run(files, write_case, comm, solve: dict):
+    """The PySPH file of ``files`` with volumes m/ρ run through the pipeline with ``solve``:
+    (case, results, the eigenvalues of the dense S built independently (all pairs, all images;
+    pinned: without row and column 0), the volumes)."""
     from sph_slepc.pipeline import run_case
 
     _, _, paths = files
     case = load_case(write_case({"particles": {"kind": "file", "path": paths["pysph-hdf5"], "dim": 2,
                                                "spacing": 1.0, "box": list(BOX), "volumes": "m/rho"},
-                                 "solve": {"spectrum": "full", "constant_mode": constant_mode},
-                                 "output": {"plots": False}}))
-    check_particles(case)
-    assert case.particles.uniform_volume is None
+                                 "solve": solve, "output": {"plots": False}}))
     res = run_case(case, comm, quiet=True)
     p = case.particles
     x, v = p.positions(np.arange(p.n_particles)), p.volumes(np.arange(p.n_particles))
     _, s = dense_symmetrised(make_kernel("wendland-c2", 2, 2.0), x, v, p.box)
-    if constant_mode == "pin":
+    if solve.get("constant_mode") == "pin":
         s = s[1:, 1:]
-    dense = np.linalg.eigvalsh(s)
+    return case, res, np.linalg.eigvalsh(s), v
+
+
+@pytest.mark.parametrize("constant_mode", ["deflate", "pin"])
+def test_m_over_rho_volumes_through_the_pipeline_match_the_dense_symmetrised_matrix(files, write_case, comm,
+                                                                                   constant_mode):
+    """Per-particle volumes V = m/ρ: the distributed S = D − V^½ G V^½ against a dense solve of
+    the same matrix built independently (all pairs, all images)."""
+    case, res, dense, v = _m_over_rho_run(files, write_case, comm,
+                                          {"spectrum": "full", "constant_mode": constant_mode})
+    check_particles(case)
+    assert case.particles.uniform_volume is None
     lam_min = dense[1] if constant_mode == "deflate" else dense[0]
     assert res.lambda_min == pytest.approx(lam_min, rel=1e-9)
     assert res.lambda_max == pytest.approx(dense[-1], rel=1e-9)
@@ -309,20 +316,8 @@ def test_m_over_rho_volumes_with_the_multigrid_of_the_truncated_matrix(files, wr
     """gd-hypre on per-particle volumes: its multigrid is built from P_ρ of S (the pairs within ρ,
     D_a of those alone), while λ_min is S's, against a dense solve of the matrix built
     independently."""
-    from sph_slepc.pipeline import run_case
-
-    _, _, paths = files
-    case = load_case(write_case({"particles": {"kind": "file", "path": paths["pysph-hdf5"], "dim": 2,
-                                               "spacing": 1.0, "box": list(BOX), "volumes": "m/rho"},
-                                 "solve": {"tol": 1e-9, "lambda_min_method": "gd-hypre", "constant_mode": constant_mode},
-                                 "output": {"plots": False}}))
-    res = run_case(case, comm, quiet=True)
-    p = case.particles
-    x, v = p.positions(np.arange(p.n_particles)), p.volumes(np.arange(p.n_particles))
-    _, s = dense_symmetrised(make_kernel("wendland-c2", 2, 2.0), x, v, p.box)
-    if constant_mode == "pin":
-        s = s[1:, 1:]
-    dense = np.linalg.eigvalsh(s)
+    _, res, dense, _ = _m_over_rho_run(files, write_case, comm,
+                                       {"tol": 1e-9, "lambda_min_method": "gd-hypre", "constant_mode": constant_mode})
     solve = res.solves["lambda_min"]
     assert solve["method"] == "gd/precond/hypre" and 0 < solve["pc_matrix_nnz"] < res.nnz
     assert res.lambda_min == pytest.approx(dense[1] if constant_mode == "deflate" else dense[0], rel=1e-9)
