@@ -237,3 +237,13 @@ def test_truncated_rows_with_per_particle_volumes_keep_the_null_vector():
     np.testing.assert_allclose(P, S_ref, rtol=0, atol=1e-13 * scale)
     assert np.abs(P @ np.sqrt(V)).max() < 1e-12 * scale
     assert np.linalg.eigvalsh(S_full - P).min() > -1e-12 * scale
+
+
+def test_the_rows_diagonal_is_the_matrix_diagonal():
+    lat = Lattice(2, 9, periodic=True, jitter=0.2, seed=4)
+    kernel = make_kernel("wendland-c2", 2, 2.0)
+    N = lat.n_particles
+    s, e = ownership_range(N, 1, 3)
+    cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+    rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)), lat.positions(cand), cand, N, lat.box)
+    np.testing.assert_array_equal(rows.diagonal(), rows.to_scipy().toarray()[:, s:e].diagonal())

@@ -68,6 +68,14 @@ class LocalRows:
         return sum(a.nbytes for a in (self.diag_indptr, self.diag_indices, self.diag_data,
                                       self.off_indptr, self.off_indices, self.off_data))
 
+    def diagonal(self) -> np.ndarray:
+        """The diagonal entries of the own rows (from the diagonal block, local columns)."""
+        own = np.repeat(np.arange(self.n_rows, dtype=self.diag_indices.dtype), np.diff(self.diag_indptr))
+        on_diagonal = self.diag_indices == own
+        out = np.zeros(self.n_rows)
+        out[own[on_diagonal]] = self.diag_data[on_diagonal]
+        return out
+
     def to_scipy(self) -> sp.csr_matrix:
         """The rows as one SciPy CSR matrix with global columns (for tests and small N)."""
         if self.handed_to_petsc:

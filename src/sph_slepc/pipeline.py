@@ -397,17 +397,9 @@ def preconditioner_radius(case: Case, kernel, petsc_options: dict | None) -> flo
 def smallest_kept_diagonal(rows: LocalRows) -> float:
     """min_a (P_ρ)_aa / (-L)_aa over the own rows with a neighbour (1 with none): the share of
     each particle's coupling that P_ρ keeps."""
-    full, truncated = _diagonal(rows), _diagonal(rows.truncated)
+    full, truncated = rows.diagonal(), rows.truncated.diagonal()
     coupled = full > 0.0
     return float(np.min(truncated[coupled] / full[coupled])) if coupled.any() else 1.0
-
-
-def _diagonal(rows: LocalRows) -> np.ndarray:
-    own = np.repeat(np.arange(rows.n_rows, dtype=rows.diag_indices.dtype), np.diff(rows.diag_indptr))
-    on_diagonal = rows.diag_indices == own
-    out = np.zeros(rows.n_rows)
-    out[own[on_diagonal]] = rows.diag_data[on_diagonal]
-    return out
 
 
 def _expand(values: np.ndarray, kept: np.ndarray) -> np.ndarray:
