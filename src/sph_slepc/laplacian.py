@@ -166,7 +166,7 @@ def assemble_rows(
         parts = _block_rows(kernel, volume, row_start + start, own_positions[start:stop], tree, n_global,
                             row_start, own_end, vols, truncation_radius)
         for out, part in zip(outputs, parts):
-            out.add(start, stop, n_rows, part)
+            out.add(start, stop, part)
         per_row = max(1.0, (len(parts[0][2]) + len(parts[0][5])) / (stop - start))
         start, block = stop, max(16, int(BLOCK_PAIRS / per_row))
     rows = outputs[0].final(row_start, n_global, null_weights)
@@ -184,12 +184,12 @@ class _SplitRows:
         self.diag_j, self.diag_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
         self.off_j, self.off_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
 
-    def add(self, start: int, stop: int, n_rows: int, part) -> None:
+    def add(self, start: int, stop: int, part) -> None:
         d_cnt, d_col, d_val, o_cnt, o_col, o_val = part
         if start == 0:  # room for the whole rank from the first block's density, in both blocks:
             # the first rows may lie on the rank's edge, with most of their pairs off the rank;
             # room never written costs no memory
-            room = int(1.1 * n_rows / (stop - start) * (len(d_col) + len(o_col))) + 4096
+            room = int(1.1 * (len(self.diag_ptr) - 1) / (stop - start) * (len(d_col) + len(o_col))) + 4096
             for array in (self.diag_j, self.diag_v, self.off_j, self.off_v):
                 array.reserve(room)
         self.diag_ptr[start + 1:stop + 1] = d_cnt

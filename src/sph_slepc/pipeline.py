@@ -206,7 +206,8 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         say(f"  free surface: {n_surface} particles by {_surface_rule(case)} in {timings['surface']:.3f} s; "
             f"p = 0 on them (Dirichlet): their rows and columns removed, {n_global - n_surface} unknowns")
 
-    radius = preconditioner_radius(case, kernel, petsc_options)
+    method, why = lambda_min_method(case, kernel)
+    radius = preconditioner_radius(case, method, kernel, petsc_options)
     with _timed(timings, "assembly", comm):
         rows = local_rows(particles, kernel, comm, radius)
     nnz = comm.allreduce(rows.nnz, op=MPI.SUM)
@@ -286,7 +287,6 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     vectors = {}
     unknowns = own if removed is None else own[~removed]  # positions of the operator's own rows
     if case.solve.extremes:
-        method, why = lambda_min_method(case, kernel)
         top, why_top = lambda_max_method(case)
         methods = {"lambda_min": method, "lambda_max": top}
         initial = {}
@@ -306,8 +306,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 log=say, initial=initial, preconditioner_mat=pc_mat,
             )
         if pc_mat is not None:
-            pc_mat.destroy()
-            pc_mat = None
+            pc_mat.destroy()  # freed by solve_extremes before λ_max, unless λ_min was dense
             if methods["lambda_min"] in PRECONDITIONED:
                 solves["lambda_min"].pc_matrix_radius = radius
                 solves["lambda_min"].pc_matrix_nnz = pc_nnz
@@ -372,19 +371,17 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
         v.destroy()
     operator.destroy()
     mat.destroy()  # a no-op once freed
-    if pc_mat is not None:
-        pc_mat.destroy()
     return results
 
 
-def preconditioner_radius(case: Case, kernel, petsc_options: dict | None) -> float | None:
+def preconditioner_radius(case: Case, method: str, kernel, petsc_options: dict | None) -> float | None:
     """ρ of P_ρ, the matrix the λ_min multigrid is built from: the radius within which the pairs
     carry ``solve.lambda_min_pc_moment`` of -L's long-wave moment (``Kernel.radius_keeping_moment``);
-    None (the multigrid built from -L itself) when that is 1, when λ_min is not found by gd-hypre
-    or gd-gamg, or when the command line hands λ_min to another eigensolver or preconditioner."""
+    None (the multigrid built from -L itself) when that is 1, when λ_min's ``method`` is not
+    gd-hypre or gd-gamg, or when the command line hands λ_min to another eigensolver or preconditioner."""
     if not case.solve.extremes or case.solve.lambda_min_pc_moment >= 1.0:
         return None
-    if lambda_min_method(case, kernel)[0] not in PRECONDITIONED:
+    if method not in PRECONDITIONED:
         return None
     user = petsc_options or {}
     eps_type = user.get("lambda_min_eps_type", user.get("eps_type", "gd"))
