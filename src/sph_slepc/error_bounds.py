@@ -35,18 +35,22 @@ def kato_temple_estimate(values, rho: float) -> tuple[float, float]:
     return float(min(rho, rho * rho / gap)), gap
 
 
+def residual_meeting(target: float, gap: float) -> float:
+    """The largest residual ρ whose estimate min(ρ, ρ²/gap) (``kato_temple_estimate``) is at most
+    ``target``: max(target, sqrt(target · gap)), or ``target`` with no gap."""
+    return max(target, math.sqrt(target * gap)) if math.isfinite(gap) else target
+
+
 def residual_scale_for(target: float, rho: float, estimate: float, gap: float) -> float:
     """ρ'/ρ for a residual ρ' whose error estimate meets ``target``, from the residual ρ and its
     ``estimate``.  Below ρ the estimate is quadratic in it (ρ²/gap, or the cluster's Temple
     bound): sqrt(target/estimate).  At ρ itself (no gap, or ρ > gap: a crowded end) it is
-    linear until ρ' reaches the gap: ρ' = max(target, sqrt(target · gap)), the least residual
-    with min(ρ', ρ'²/gap) ≤ target (``kato_temple_estimate``)."""
+    linear until ρ' reaches the gap: ρ' = ``residual_meeting(target, gap)``."""
     if rho <= 0.0 or estimate <= 0.0:
         return 1.0
     if estimate < rho:
         return math.sqrt(target / estimate)
-    wanted = max(target, math.sqrt(target * gap)) if math.isfinite(gap) else target
-    return wanted / rho
+    return residual_meeting(target, gap) / rho
 
 
 def cluster_temple_estimate(values, residuals) -> tuple[float, float]:

@@ -14,7 +14,7 @@ import numpy as np
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from ..error_bounds import nearest_gap
+from ..error_bounds import nearest_gap, residual_meeting
 from ..memory import release_freed_memory
 
 #: Option families that a plain command-line option passes on to every solve.
@@ -252,7 +252,7 @@ def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
         gap = nearest_gap(theta)
         if not np.isfinite(gap) or theta[0] == 0.0:
             return
-        needed = max(error_wanted, np.sqrt(error_wanted * gap / abs(theta[0])))
+        needed = residual_meeting(error_wanted * abs(theta[0]), gap) / abs(theta[0])
         tol, max_it = eps.getTolerances()
         if needed < tol:
             eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)
