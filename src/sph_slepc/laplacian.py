@@ -30,8 +30,9 @@ from .neighbours import SourceTree, stable_argsort
 INDEX_DTYPE = np.int32
 
 #: Pairs handled at once: blocks of rows this size keep the temporaries in cache (a 10x
-#: speed-up over whole-array evaluation measured here, where fresh pages are expensive).
-BLOCK_PAIRS = 1 << 16
+#: speed-up over whole-array evaluation measured here, where fresh pages are expensive; 2^15
+#: was 1.13x faster than 2^16 at 3-D N = 216 000 on 2 ranks, 2^14 no faster: docs/solvers.md).
+BLOCK_PAIRS = 1 << 15
 
 
 @dataclass
@@ -218,29 +219,27 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, 
     ``truncation_radius`` the split of P_ρ's rows after it."""
     n = len(targets)
     i, j, r = tree.pairs_up_to_radius(targets)
+    within = r < tree.radius
+    if not within.all():
+        i, j, r = i[within], j[within], r[within]
     col = tree.index[j]
-    keep = (r < tree.radius) & (col != first_row + i)  # a particle and its own images do not enter -L
-    m = int(np.count_nonzero(keep))
-    rows = np.arange(n)
-    # the pairs, then one placeholder entry (a, a) a row for the diagonal, sorted together
-    row = np.concatenate([i[keep], rows])
-    col = np.concatenate([col[keep], first_row + rows])
-    rank = np.concatenate([tree.column_rank[j[keep]], tree.rank_of(first_row + rows)])
-    g = -2.0 * kernel.dw_over_r(r[keep])  # G_ab
-    value = np.zeros(m + n)
-    inside = None if truncation_radius is None else np.r_[r[keep] < truncation_radius, np.zeros(n, dtype=bool)]
+    # every row has its pair with itself (r = 0: the sources hold the own particles), which is
+    # the diagonal entry's place; it and the particle's own images do not enter -L (G_aa = 0)
+    g = -2.0 * kernel.dw_over_r(r)  # G_ab
+    g[col == first_row + i] = 0.0
+    inside = None if truncation_radius is None else r < truncation_radius
     if vols is None:
-        np.multiply(g, -volume, out=value[:m])
+        value = g * -volume
     else:
         own_v, src_v = vols
-        vb = src_v[tree.source[j[keep]]]
-        diagonal = np.bincount(row[:m], weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
+        vb = src_v[tree.source[j]]
+        diagonal = np.bincount(i, weights=g * vb, minlength=n)  # D_a = Σ_b G_ab V_b
         if inside is not None:
-            diagonal_inside = np.bincount(row[:m], weights=np.where(inside[:m], g * vb, 0.0), minlength=n)
-        value[:m] = -np.sqrt(own_v[row[:m]] * vb) * g
-    key = row * tree.n_sources + rank
+            diagonal_inside = np.bincount(i, weights=np.where(inside, g * vb, 0.0), minlength=n)
+        value = -np.sqrt(own_v[i] * vb) * g
+    key = i * tree.n_sources + tree.column_rank[j]
     order = stable_argsort(key, n * tree.n_sources)
-    row, col, value = row[order], col[order], value[order]
+    row, col, value = np.repeat(np.arange(n), np.bincount(i, minlength=n)), col[order], value[order]
     value_inside = None  # P_ρ's values where images of one neighbour lie on both sides of ρ
     if inside is not None:
         inside = inside[order]
