@@ -234,7 +234,7 @@ def test_lambda_max_residual_tolerance_follows_the_gap(write_case, comm, tol):
     tolerance sqrt(tol/(2 nev)) cannot certify tol; the solve lowers it as the gap shows and
     certifies in one attempt, the error within the estimate (against a dense eigensolve)."""
     data = lattice_case(2, 30, jitter=0.2, seed=3)
-    data["solve"] = {"tol": tol}
+    data["solve"] = {"tol": tol, "lambda_max_method": "krylovschur"}  # auto: Lanczos on this set
     case, res = run(write_case, data, comm)
     exact = np.linalg.eigvalsh(brute_force_case(case))[-1]
     s = res.solves["lambda_max"]
@@ -242,6 +242,36 @@ def test_lambda_max_residual_tolerance_follows_the_gap(write_case, comm, tol):
     assert s["residual_tol"] < np.sqrt(tol / (2 * 3))
     assert s["relative_error_estimate"] <= tol
     assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
+
+
+@pytest.mark.parametrize("dim,n,jitter,periodic,tol", [(2, 30, 0.2, True, 1e-6), (2, 24, 0.45, True, 1e-10),
+                                                      (3, 9, 0.2, True, 1e-8), (2, 24, 0.2, False, 1e-8)])
+def test_lambda_max_of_a_strongly_jittered_lattice_by_lanczos(write_case, comm, dim, n, jitter, periodic, tol):
+    """``auto`` takes the Lanczos run for λ_max from jitter 0.1 δr on (random displacements
+    split the top into simple values far apart), and its error is within its estimate and tol
+    against a dense eigensolve."""
+    data = lattice_case(dim, n, jitter=jitter, seed=5, periodic=periodic)
+    data["solve"] = {"tol": tol}
+    case, res = run(write_case, data, comm)
+    exact = np.linalg.eigvalsh(brute_force_case(case))[-1]
+    s = res.solves["lambda_max"]
+    assert s["method"] == "lanczos"
+    assert s["relative_error_estimate"] <= tol
+    assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
+
+
+def test_auto_lambda_max_method_follows_the_jitter(write_case):
+    from sph_slepc.particles.lattice import STRONG_JITTER
+    from sph_slepc.pipeline import lambda_max_method
+
+    def method(**particles):
+        case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 20, **particles}}))
+        return lambda_max_method(case)[0]
+
+    assert method() == "lanczos"  # a perfect periodic lattice: the plateau
+    assert method(jitter=STRONG_JITTER) == method(jitter=0.3, periodic=False) == "lanczos"
+    assert method(jitter=0.05) == method(periodic=False) == "krylovschur"  # near-degenerate clusters
+    assert method(jitter=0.3, **{"packing": "hexagonal"}) == "lanczos"
 
 
 @pytest.mark.parametrize("n,surface,tol", [(16, "dirichlet", 1e-4), (24, "neumann", 1e-5)])

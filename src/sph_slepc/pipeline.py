@@ -130,14 +130,18 @@ def lambda_max_nev(particles) -> int:
 def lambda_max_method(case: Case) -> tuple[str, str]:
     """λ_max: ``auto`` is the unrestarted Lanczos run on a perfect periodic lattice (the top of
     its spectrum is a plateau of exactly degenerate or well-resolved values, where Ritz values
-    converge long before residuals), Krylov–Schur for the 2d + 1 largest eigenvalues elsewhere
-    (disorder splits the top into near-degenerate clusters that a single Ritz value cannot
-    resolve, while the residual test stays honest there)."""
+    converge long before residuals) and on a strongly jittered lattice (random displacements of
+    at least 0.1 δr split the top into simple values far apart: the gap of the estimate is
+    honest), Krylov–Schur for the 3 largest eigenvalues elsewhere (weak disorder, perfect
+    free-surface lattices and particle sets with structure leave near-degenerate clusters at the top that a
+    single Ritz value cannot resolve: docs/solvers.md §3)."""
     if case.solve.lambda_max_method != "auto":
         return case.solve.lambda_max_method, "as the case asks"
     if case.particles.is_perfect_periodic_lattice:
         return "lanczos", "a perfect periodic lattice"
-    return "krylovschur", "a disordered or bounded set"
+    if case.particles.is_strongly_jittered:
+        return "lanczos", f"a lattice jittered by {case.particles.jitter:g} δr"
+    return "krylovschur", "a weakly disordered, bounded or structured set"
 
 
 def _reduced(mat: PETSc.Mat, removed: np.ndarray, labels: np.ndarray, n_components: int,

@@ -151,6 +151,10 @@ class PointSet:
         return False
 
     @property
+    def is_strongly_jittered(self) -> bool:
+        return False
+
+    @property
     def extent(self) -> np.ndarray:
         """Side lengths: the periodic box, or the bounding box of the points."""
         return self.box if self.box is not None else np.ptp(self._points()[0], axis=0)

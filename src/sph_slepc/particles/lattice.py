@@ -30,6 +30,10 @@ import numpy as np
 from .base import indexed_random, uniform_ball
 
 PACKINGS = ("cubic", "hexagonal", "bcc", "fcc")
+#: Jitter (in δr) from which a lattice counts as strongly disordered (``is_strongly_jittered``):
+#: λ_max by an unrestarted Lanczos run was honest there (error at most 0.1 of its estimate from
+#: jitter 0.05 to 0.5, tol 1e-6 to 1e-10), but not at 0.02 (1.3 times it: docs/solvers.md §3).
+STRONG_JITTER = 0.1
 
 
 def _packing(packing: str, dim: int) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +119,12 @@ class Lattice:
         """True without jitter, periodic or with a free surface (the top of the spectrum is then a
         plateau of near-degenerate values)."""
         return self.jitter == 0.0
+
+    @property
+    def is_strongly_jittered(self) -> bool:
+        """True with jitter ≥ ``STRONG_JITTER``: the random displacements split the lattice's
+        degenerate values at the top of the spectrum far beyond any tolerance."""
+        return self.jitter >= STRONG_JITTER
 
     def _cells(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cell_flat, b = np.divmod(indices, self.basis_size)
