@@ -991,7 +991,9 @@ def probe_ranks(ctx):
 
 #: A case whose solves last long enough to be interrupted (tens of seconds), and a quick one
 #: that writes the earlier results file the interruption must leave intact.
-_SLOW = _lattice(2, 250, jitter=0.2, solve={"tol": 1e-12})
+#: Long enough after λ_min starts (9.5 s serially) for the signal to land mid-solve: at 250²
+#: the solves took 2.9 s once λ_max went to Lanczos, and one run of the suite exited 0.
+_SLOW = _lattice(2, 400, jitter=0.2, solve={"tol": 1e-12})
 _QUICK = _lattice(2, 10)
 
 
@@ -1031,7 +1033,7 @@ def probe_interrupt(ctx):
         untouched = after == before
         finished = "results written" in out
         ok = code != 0 and untouched and not finished
-        rows.append(_row(family, name, f"2-D 250×250 jittered, tol 1e-12, {sig.name} {'under mpiexec -n ' + str(ranks) if ranks else 'serial'} "
+        rows.append(_row(family, name, f"2-D 400×400 jittered, tol 1e-12, {sig.name} {'under mpiexec -n ' + str(ranks) if ranks else 'serial'} "
                          "after λ_min started", "exit non-zero, no partial results file, the earlier one intact",
                          f"exit {code} {latency:.1f} s after the signal; earlier results "
                          f"{'intact' if untouched else 'CHANGED'}; files {sorted(after)}", ok))
