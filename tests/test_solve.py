@@ -260,6 +260,24 @@ def test_lambda_max_of_a_strongly_jittered_lattice_by_lanczos(write_case, comm, 
     assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
 
 
+@pytest.mark.parametrize("time,tol", [(0.3, 1e-10), (1.0, 1e-6), (2.0, 1e-8)])
+def test_lambda_max_of_a_taylor_green_snapshot_is_certified_by_its_residual(write_case, comm, time, tol):
+    """The top of a Taylor–Green snapshot is a plateau of near-degenerate values (relative
+    spacings 1e-9 to 1e-7 at 20²) that a Krylov solve does not resolve in time: with the
+    nearest-gap estimate Krylov–Schur said 1.8e-13 of an error of 1.3e-7 (t = 1, tol 1e-6) and
+    missed tol at t = 0.3, tol 1e-10 (6.7e-10).  On a set that is not a lattice λ_max is
+    certified by its residual alone; the error is within that estimate and tol (dense eigensolve)."""
+    data = {"particles": {"kind": "taylor-green", "n": 20, "time": time},
+            "kernel": {"name": "wendland-c2", "h_over_dr": 2.0}, "solve": {"tol": tol}, "output": {"plots": False}}
+    case, res = run(write_case, data, comm)
+    exact = np.linalg.eigvalsh(brute_force_case(case))[-1]
+    s = res.solves["lambda_max"]
+    assert s["method"] == "krylovschur/shift"
+    assert s["relative_error_estimate"] <= tol
+    assert s["relative_error_estimate"] >= s["relative_residual"] * (1 - 1e-12)  # the residual itself
+    assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
+
+
 def test_auto_lambda_max_method_follows_the_jitter(write_case):
     from sph_slepc.particles.lattice import STRONG_JITTER
     from sph_slepc.pipeline import lambda_max_method

@@ -134,14 +134,17 @@ def lambda_max_method(case: Case) -> tuple[str, str]:
     at least 0.1 δr split the top into simple values far apart: the gap of the estimate is
     honest), Krylov–Schur for the 3 largest eigenvalues elsewhere (weak disorder, perfect
     free-surface lattices and particle sets with structure leave near-degenerate clusters at the top that a
-    single Ritz value cannot resolve: docs/solvers.md §3)."""
+    single Ritz value cannot resolve: docs/solvers.md §3); on a set that is not a lattice its
+    estimate is the residual alone (``solve_extremes``' ``residual_bound``)."""
     if case.solve.lambda_max_method != "auto":
         return case.solve.lambda_max_method, "as the case asks"
     if case.particles.is_perfect_periodic_lattice:
         return "lanczos", "a perfect periodic lattice"
     if case.particles.is_strongly_jittered:
         return "lanczos", f"a lattice jittered by {case.particles.jitter:g} δr"
-    return "krylovschur", "a weakly disordered, bounded or structured set"
+    if case.particles.is_lattice:
+        return "krylovschur", "a weakly jittered or free-surface lattice"
+    return "krylovschur", "not a lattice: certified by the residual alone"
 
 
 def _reduced(mat: PETSc.Mat, removed: np.ndarray, labels: np.ndarray, n_components: int,
@@ -308,6 +311,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 nev={"lambda_min": case.solve.lambda_min_nev or lambda_min_nev(particles, method),
                      "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},
                 log=say, initial=initial, preconditioner_mat=pc_mat,
+                residual_bound=() if particles.is_lattice else ("lambda_max",),
             )
         if pc_mat is not None:
             pc_mat.destroy()  # freed by solve_extremes before λ_max, unless λ_min was dense

@@ -15,6 +15,7 @@ The interface every kind of set offers (``Lattice``, ``FileParticles``, ``Taylor
 ``extent``                                       side lengths: the box, or the bounding box of the points
 ``is_perfect_periodic_lattice``                  True when the exact lattice theory (Eq. (20)) applies
 ``is_perfect_lattice``                           True for a lattice without jitter, periodic or not
+``is_lattice``                                   True for a lattice, perfect or jittered, periodic or not
 ``is_strongly_jittered``                         True for a lattice jittered by at least ``STRONG_JITTER`` δr
 ``positions(indices) -> (len, d) array``         positions of these global indices (inside the box)
 ``volumes(indices) -> (len,) array``             the particle volumes V_b of these global indices

@@ -151,6 +151,10 @@ class PointSet:
         return False
 
     @property
+    def is_lattice(self) -> bool:
+        return False
+
+    @property
     def is_strongly_jittered(self) -> bool:
         return False
 

@@ -121,6 +121,13 @@ class Lattice:
         return self.jitter == 0.0
 
     @property
+    def is_lattice(self) -> bool:
+        """True: the top of the spectrum is the lattice's (exactly degenerate, separated by the
+        lattice's structure, or split by jitter), where the nearest-gap estimate was measured
+        honest."""
+        return True
+
+    @property
     def is_strongly_jittered(self) -> bool:
         """True with jitter ≥ ``STRONG_JITTER``: the random displacements split the lattice's
         degenerate values at the top of the spectrum far beyond any tolerance."""

@@ -112,14 +112,16 @@ def _user_picks_slepc(name: str, user: dict) -> bool:
 def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, ncv: dict,
                    user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
                    nev: dict | None = None, log=None, initial: dict | None = None,
-                   preconditioner_mat: PETSc.Mat | None = None):
+                   preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = ()):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg`` or ``gd-hypre``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached.
     ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors;
     ``preconditioner_mat`` (a matrix like ``mat``: P_ρ of ``laplacian.assemble_rows``; consumed,
     destroyed once λ_min is found) is what the λ_min solve's preconditioner is built from,
-    instead of ``mat``."""
+    instead of ``mat``.  The SLEPc ends named in ``residual_bound`` are certified by the residual
+    alone (estimate ‖r‖, no ‖r‖²/gap: for sets whose top may hold near-degenerate values that the
+    solve has not resolved, docs/solvers.md §3)."""
     user = dict(user_options or {})
     initial = dict(initial or {})
     n = mat.getSize()[0]
@@ -172,7 +174,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         t0 = time.perf_counter()
         out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
                                            log or (lambda message: None), initial.pop(name, []),
-                                           preconditioner_mat if name == "lambda_min" else None)
+                                           preconditioner_mat if name == "lambda_min" else None,
+                                           trust_gap=name not in residual_bound)
         out[name].seconds = time.perf_counter() - t0
         if vectors:
             vecs[name] = vector
@@ -259,17 +262,18 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None):
+def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True):
     """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
     (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
     ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
     preconditioner (gd-gamg, gd-hypre), built from ``pmat`` if given, is set up once for all the
-    repeats."""
+    repeats.  Without ``trust_gap`` the estimate is the residual ‖r‖ itself and the residual
+    tolerance starts at ``tol``."""
     # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
     # residual below a few ε‖A‖ is reached
     floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
-    residual_tol = max(math.sqrt(tol / (2.0 * nev)), 1e-15)
+    residual_tol = max(math.sqrt(tol / (2.0 * nev)) if trust_gap else tol, 1e-15)
     for key in (f"{name}_eps_tol", "eps_tol"):
         if key in user:
             try:
@@ -287,13 +291,13 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, init
     ksp = PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
     try:
         return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
-                                       list(initial), pmat)
+                                       list(initial), pmat, trust_gap)
     finally:
         ksp.destroy()
 
 
 def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial,
-                            pmat=None):
+                            pmat=None, trust_gap=True):
     """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
     hierarchy is built by the first attempt only)."""
@@ -313,14 +317,14 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
                                  case_options={**options, "nev": nev}, user_options=user,
                                  return_vector=True, initial=start, space=others, ksp=ksp, preconditioner_mat=pmat,
                                  loose_last=LOOSE_LAST if whole_shell else None,
-                                 error_wanted=None if whole_shell or user_tol else tol)
+                                 error_wanted=None if whole_shell or user_tol or not trust_gap else tol)
         for y in start:
             y.destroy()
         # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
         theta, ritz, residuals = ritz_pairs(mat, [x, *others], WHICH[name])
         x, others = ritz[0], ritz[1:]
         value, rho = float(theta[0]), float(residuals[0])
-        single, gap = kato_temple_estimate(theta, rho)
+        single, gap = kato_temple_estimate(theta, rho) if trust_gap else (rho, math.inf)
         if whole_shell:
             if np.isfinite(solve.next_value):  # the gap's value, converged loosely
                 theta = np.r_[theta, solve.next_value]
