@@ -991,9 +991,7 @@ def probe_ranks(ctx):
 
 #: A case whose solves last long enough to be interrupted (tens of seconds), and a quick one
 #: that writes the earlier results file the interruption must leave intact.
-#: Long enough after λ_min starts (9.5 s serially) for the signal to land mid-solve: at 250²
-#: the solves took 2.9 s once λ_max went to Lanczos, and one run of the suite exited 0.
-_SLOW = _lattice(2, 400, jitter=0.2, solve={"tol": 1e-12})
+_SLOW = _lattice(2, 250, jitter=0.2, solve={"tol": 1e-12})
 _QUICK = _lattice(2, 10)
 
 
@@ -1001,8 +999,19 @@ def _interrupt(folder, sig, ranks=None):
     """Start the slow case, send ``sig`` once λ_min has started, return (process, seconds from
     the signal to the exit)."""
     case = os.path.join(folder, "slow.yaml")
-    proc = subprocess.Popen(_command([case, "--output", "r.h5"], ranks), cwd=folder, env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # A shell's background job (``nohup … &``, a CI runner's) starts with SIGINT ignored, and a
+    # child inherits an ignored signal (caught ones are reset by exec): Python then installs no
+    # KeyboardInterrupt handler and the run ignores the signal.  The child is started with
+    # SIGINT caught here for the moment of the fork, as from a terminal.
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(_command([case, "--output", "r.h5"], ranks), cwd=folder, env=_env(),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
     for line in proc.stdout:
         if "lambda_min" in line:
             break
