@@ -278,18 +278,38 @@ def test_lambda_max_of_a_taylor_green_snapshot_is_certified_by_its_residual(writ
     assert abs(res.lambda_max / exact - 1) <= max(s["relative_error_estimate"], 1e-15)
 
 
+@pytest.mark.parametrize("dim,n,packing,surface,tol", [(2, 24, "cubic", "neumann", 1e-8), (2, 17, "cubic", "dirichlet", 1e-10),
+                                                      (3, 8, "cubic", "dirichlet", 1e-6), (3, 6, "bcc", "neumann", 1e-8)])
+def test_lambda_max_of_a_free_surface_lattice_by_lanczos(write_case, comm, dim, n, packing, surface, tol):
+    """On a perfect free-surface lattice whose box has the lattice's symmetry ``auto`` takes the
+    Lanczos run for λ_max (the plateau at its top costs Krylov–Schur thousands of restarts), and
+    its error is within its estimate (dense eigensolve of the operator, Dirichlet rows removed)."""
+    data = lattice_case(dim, n, periodic=False, packing=packing, free_surface=surface)
+    data["solve"] = {"tol": tol}
+    case, res = run(write_case, data, comm)
+    a, _ = brute_force_operator(case)
+    s = res.solves["lambda_max"]
+    assert s["method"] == "lanczos"
+    assert s["relative_error_estimate"] <= tol
+    assert abs(res.lambda_max / np.linalg.eigvalsh(a)[-1] - 1) <= max(s["relative_error_estimate"], 1e-15)
+
+
 def test_auto_lambda_max_method_follows_the_jitter(write_case):
     from sph_slepc.particles.lattice import STRONG_JITTER
     from sph_slepc.pipeline import lambda_max_method
 
     def method(**particles):
-        case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 20, **particles}}))
+        case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 20} | particles}))
         return lambda_max_method(case)[0]
 
     assert method() == "lanczos"  # a perfect periodic lattice: the plateau
     assert method(jitter=STRONG_JITTER) == method(jitter=0.3, periodic=False) == "lanczos"
-    assert method(jitter=0.05) == method(periodic=False) == "krylovschur"  # near-degenerate clusters
+    assert method(jitter=0.05) == method(jitter=0.05, periodic=False) == "krylovschur"  # near-degenerate clusters
     assert method(jitter=0.3, **{"packing": "hexagonal"}) == "lanczos"
+    # a perfect free-surface lattice: Lanczos in a box of its own symmetry, not for the hexagonal
+    # lattice's near-degenerate top pair nor a line's two ends
+    assert method(periodic=False) == method(periodic=False, dim=3, packing="fcc") == "lanczos"
+    assert method(periodic=False, packing="hexagonal") == method(periodic=False, dim=1) == "krylovschur"
 
 
 @pytest.mark.parametrize("n,surface,tol", [(16, "dirichlet", 1e-4), (24, "neumann", 1e-5)])

@@ -350,7 +350,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "tol": (C.number(1e-15, 1e-2), 1.0e-10, "relative error wanted of λ_min, λ_max (and so about 2 tol of κ)"),
         "constant_mode": (C.choice(*CONSTANT_MODES), "deflate", "deflate the constant, or pin particle 0"),
         "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
-        "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos on perfect periodic lattices and lattices jittered by ≥ 0.1 δr, else krylovschur)"),
+        "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos on perfect lattices but hexagonal and 1-D free-surface ones, and on lattices jittered by ≥ 0.1 δr; else krylovschur)"),
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
         "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),

@@ -132,18 +132,24 @@ def lambda_max_method(case: Case) -> tuple[str, str]:
     its spectrum is a plateau of exactly degenerate or well-resolved values, where Ritz values
     converge long before residuals) and on a strongly jittered lattice (random displacements of
     at least 0.1 δr split the top into simple values far apart: the gap of the estimate is
-    honest), Krylov–Schur for the 3 largest eigenvalues elsewhere (weak disorder, perfect
-    free-surface lattices and particle sets with structure leave near-degenerate clusters at the top that a
-    single Ritz value cannot resolve: docs/solvers.md §3); on a set that is not a lattice its
-    estimate is the residual alone (``solve_extremes``' ``residual_bound``)."""
+    honest), and on a perfect free-surface lattice in 2-D or 3-D whose box has the lattice's own
+    symmetry (square, cubic, bcc, fcc: the near-top values are exactly degenerate or apart);
+    Krylov–Schur for the 3 largest eigenvalues elsewhere (weak disorder, a hexagonal lattice in
+    its rectangular box, a 1-D line's two ends and particle sets with structure leave
+    near-degenerate pairs or clusters at the top that a single Ritz value cannot resolve:
+    docs/solvers.md §3); on a set that is not a lattice its estimate is the residual alone
+    (``solve_extremes``' ``residual_bound``)."""
     if case.solve.lambda_max_method != "auto":
         return case.solve.lambda_max_method, "as the case asks"
     if case.particles.is_perfect_periodic_lattice:
         return "lanczos", "a perfect periodic lattice"
     if case.particles.is_strongly_jittered:
         return "lanczos", f"a lattice jittered by {case.particles.jitter:g} δr"
-    if case.particles.is_lattice:
-        return "krylovschur", "a weakly jittered or free-surface lattice"
+    p = case.particles
+    if p.is_perfect_lattice and p.dim >= 2 and p.packing != "hexagonal":
+        return "lanczos", f"a perfect free-surface {p.packing} lattice (a box of its own symmetry)"
+    if p.is_lattice:
+        return "krylovschur", "a weakly jittered, hexagonal or 1-D free-surface lattice"
     return "krylovschur", "not a lattice: certified by the residual alone"
 
 
