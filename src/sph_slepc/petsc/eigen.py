@@ -14,7 +14,7 @@ import numpy as np
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from ..error_bounds import nearest_gap, residual_meeting
+from ..error_bounds import cluster_temple_estimate, nearest_gap, residual_meeting
 from ..memory import release_freed_memory
 
 #: Option families that a plain command-line option passes on to every solve.
@@ -106,10 +106,11 @@ def solve_extreme(
     first and reused by the others: PCSetUp skips an operator whose state has not changed).
     With ``loose_last``, the solve stops once all but the last of the ``nev`` values have
     converged and the last one's relative residual is below ``loose_last`` (it is only the gap
-    of an error estimate): its Ritz value is ``next_value``.  With ``error_wanted`` (a relative
-    eigenvalue error), the residual tolerance is lowered during the solve to what the
-    nearest-gap estimate min(‖r‖, ‖r‖²/gap) needs for it (``_residual_tol_follows_the_gap``).  Raises
-    NotConvergedError naming SLEPc's reason."""
+    of an error estimate): its Ritz value is ``next_value``; with ``error_wanted`` as well it
+    also stops once the cluster's estimate of the first value meets it (``_stop_at_a_loose_last_value``).
+    With ``error_wanted`` (a relative eigenvalue error) alone, the residual tolerance is lowered
+    during the solve to what the nearest-gap estimate min(‖r‖, ‖r‖²/gap) needs for it
+    (``_residual_tol_follows_the_gap``).  Raises NotConvergedError naming SLEPc's reason."""
     prefix = name + "_"
     n = mat.getSize()[0]
     pmat = mat if preconditioner_mat is None else preconditioner_mat
@@ -146,7 +147,7 @@ def solve_extreme(
             eps.getST().setPreconditionerMat(pmat)
         latest = {}
         if loose_last is not None and nev >= 2:
-            _stop_at_a_loose_last_value(eps, nev, loose_last, latest)
+            _stop_at_a_loose_last_value(eps, nev, loose_last, latest, which, error_wanted)
         elif error_wanted is not None:
             _residual_tol_follows_the_gap(eps, error_wanted)
         if ksp is not None and eps.getST().getType() == "precond":
@@ -217,22 +218,43 @@ def solve_extreme(
         eps.destroy()
 
 
-def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict) -> None:
+#: The share of the error wanted that the monitor's estimate must reach before a solve stops on
+#: it (its residuals are SLEPc's estimates; the Ritz pairs' own are what certifies).
+ESTIMATE_MARGIN = 0.5
+
+
+def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict, which: str = "smallest",
+                                error_wanted: float | None = None) -> None:
     """SLEPc's basic stopping test (``max_it``, ``nev`` converged), and CONVERGED_USER once
     ``nev − 1`` have converged and the monitor's latest relative residual estimate of the
-    ``nev``-th value is below ``loose``; ``latest`` receives the monitor's values and estimates."""
+    ``nev``-th value is below ``loose``; ``latest`` receives the monitor's values and estimates.
+    With ``error_wanted`` (relative), also CONVERGED_USER once ``nev − 1`` have converged and the
+    cluster's Temple estimate (``cluster_temple_estimate``) of the first value, from the monitor's
+    values and residual estimates, is below ``ESTIMATE_MARGIN · error_wanted``: the last value is
+    only the gap, and a gap far below the true one (a residual of 0.3 of the value, say) meets
+    the error long before the residual reaches ``loose`` (the caller certifies the result with
+    the Ritz pairs' own residuals)."""
     def monitor(eps, its, nconv, values, errors):
         latest["values"] = [complex(v).real for v in values]
         latest["errors"] = list(errors)
+
+    def estimate_met(values, errors) -> bool:
+        theta = np.asarray(values[:nev], dtype=float)
+        rho = np.asarray(errors[:nev], dtype=float) * np.abs(theta)
+        if which != "smallest":
+            theta = -theta
+        estimate, _ = cluster_temple_estimate(theta, rho)
+        return estimate <= ESTIMATE_MARGIN * error_wanted * abs(theta[0])
 
     def stopping(eps, its, max_it, nconv, wanted):
         if nconv >= wanted:
             return SLEPc.EPS.ConvergedReason.CONVERGED_TOL
         if its >= max_it:
             return SLEPc.EPS.ConvergedReason.DIVERGED_ITS
-        errors = latest.get("errors", ())
-        if nconv >= wanted - 1 and len(errors) >= wanted and errors[wanted - 1] <= loose:
-            return SLEPc.EPS.ConvergedReason.CONVERGED_USER
+        values, errors = latest.get("values", ()), latest.get("errors", ())
+        if nconv >= wanted - 1 and len(errors) >= wanted and len(values) >= wanted:
+            if errors[wanted - 1] <= loose or (error_wanted is not None and estimate_met(values, errors)):
+                return SLEPc.EPS.ConvergedReason.CONVERGED_USER
         return SLEPc.EPS.ConvergedReason.ITERATING
 
     eps.setMonitor(monitor)

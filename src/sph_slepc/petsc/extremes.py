@@ -317,7 +317,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
                                  case_options={**options, "nev": nev}, user_options=user,
                                  return_vector=True, initial=start, space=others, ksp=ksp, preconditioner_mat=pmat,
                                  loose_last=LOOSE_LAST if whole_shell else None,
-                                 error_wanted=None if whole_shell or user_tol or not trust_gap else tol)
+                                 error_wanted=None if user_tol or not trust_gap else tol)
         for y in start:
             y.destroy()
         # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
