@@ -139,13 +139,13 @@ def lambda_max_method(case: Case) -> tuple[str, str]:
     near-degenerate pairs or clusters at the top that a single Ritz value cannot resolve:
     docs/solvers.md §3); on a set that is not a lattice its estimate is the residual alone
     (``solve_extremes``' ``residual_bound``)."""
+    p = case.particles
     if case.solve.lambda_max_method != "auto":
         return case.solve.lambda_max_method, "as the case asks"
-    if case.particles.is_perfect_periodic_lattice:
+    if p.is_perfect_periodic_lattice:
         return "lanczos", "a perfect periodic lattice"
-    if case.particles.is_strongly_jittered:
-        return "lanczos", f"a lattice jittered by {case.particles.jitter:g} δr"
-    p = case.particles
+    if p.is_strongly_jittered:
+        return "lanczos", f"a lattice jittered by {p.jitter:g} δr"
     if p.is_perfect_lattice and p.dim >= 2 and p.packing != "hexagonal":
         return "lanczos", f"a perfect free-surface {p.packing} lattice (a box of its own symmetry)"
     if p.is_lattice:
