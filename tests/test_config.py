@@ -102,13 +102,16 @@ def test_the_plan_counts_the_multigrids_matrix(write_case):
     from sph_slepc.kernels import make_kernel
     from sph_slepc.plan import AMG_FACTOR, BASE, make_plan, nnz_per_row
 
-    def plan(moment):
+    def plan(moment, petsc_options=None):
         case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 1000, "jitter": 0.2},
                                      "solve": {"lambda_min_pc_moment": moment}}))
         kernel = make_kernel("wendland-c2", 2, 2.0, case.particles.spacing)
-        return make_plan(case, kernel, 2, {"lambda_min": "gd-hypre", "lambda_max": "krylovschur"}), kernel
+        return make_plan(case, kernel, 2, {"lambda_min": "gd-hypre", "lambda_max": "krylovschur"}, petsc_options), kernel
 
     (with_p, kernel), (without, _) = plan(0.7), plan(1.0)
+    # the command line that hands λ_min to another preconditioner builds no P_ρ, in the plan as in the run
+    by_options, _ = plan(0.7, {"lambda_min_st_type": "sinvert"})
+    assert by_options.memory_per_rank == without.memory_per_rank
     share = nnz_per_row(2, kernel.radius_keeping_moment(0.7), 1.0) / nnz_per_row(2, kernel.support_radius, 1.0)
     assert 0.35 < share < 0.45
     seconds = {name: {stage: t for stage, _, t in p.stages} for name, p in (("P", with_p), ("A", without))}
@@ -118,3 +121,17 @@ def test_the_plan_counts_the_multigrids_matrix(write_case):
     assert without.memory_per_rank - with_p.memory_per_rank == pytest.approx(amg * (1 - share) - share * with_p.matrix_per_rank,
                                                                               rel=1e-9)
     assert with_p.memory_per_rank > BASE + with_p.matrix_per_rank
+
+
+def test_numerics_and_the_plan_import_without_petsc_or_mpi():
+    """Kernels, particle sets, neighbour search, the rows of -L, the theory, the error bounds,
+    the case file, the method tables and the plan are plain NumPy/SciPy (a fresh interpreter)."""
+    import subprocess
+    import sys
+
+    modules = ["kernels", "particles", "neighbours", "laplacian", "theory", "error_bounds", "reference",
+               "surface", "config", "methods", "plan"]
+    code = ("import sys\n" + "".join(f"import sph_slepc.{m}\n" for m in modules)
+            + "print(sorted(m for m in sys.modules if m.split('.')[0] in ('petsc4py', 'slepc4py', 'mpi4py')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -130,7 +130,7 @@ def main(argv: list[str]) -> int:
     from .pipeline import NotConvergedError, run_case
     from .results import write_results
 
-    fits = _check_plan(case, comm, dry_run)
+    fits = _check_plan(case, comm, dry_run, split_petsc_options(petsc_args))
     if dry_run or not fits:
         return 0 if fits else 2
 
@@ -187,7 +187,7 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def _check_plan(case, comm, dry_run: bool) -> bool:
+def _check_plan(case, comm, dry_run: bool, petsc_options: dict) -> bool:
     """Print the plan (``--dry-run``) or refuse, in one line, a run whose estimated memory
     exceeds what this machine has; True when the run may go on."""
     from mpi4py import MPI
@@ -198,7 +198,7 @@ def _check_plan(case, comm, dry_run: bool) -> bool:
 
     kernel = make_kernel(case.kernel.name, case.particles.dim, case.kernel.h_over_dr, case.particles.spacing)
     methods = {"lambda_min": lambda_min_method(case, kernel)[0], "lambda_max": lambda_max_method(case)[0]}
-    plan = make_plan(case, kernel, comm.size, methods)
+    plan = make_plan(case, kernel, comm.size, methods, petsc_options)
     node = comm.Split_type(MPI.COMM_TYPE_SHARED)
     here, node_rank = node.size, node.rank
     node.Free()

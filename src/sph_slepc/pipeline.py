@@ -21,7 +21,8 @@ from .particles import ownership_range
 from .petsc.components import connected_components
 from .petsc.conditioning import study_preconditioners
 from .petsc.eigen import NotConvergedError, full_spectrum
-from .petsc.extremes import DAVIDSON, PRECONDITIONED, STARTED_FROM_BOX_MODES, solve_extremes
+from .methods import PRECONDITIONED, STARTED_FROM_BOX_MODES, preconditioner_radius
+from .petsc.extremes import solve_extremes
 from .petsc.matrix import constant_vector, create_matrix, indicator_vectors
 from .petsc.spectrum import gershgorin_upper, kpm_density
 from .results import Results
@@ -386,23 +387,6 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
     operator.destroy()
     mat.destroy()  # a no-op once freed
     return results
-
-
-def preconditioner_radius(case: Case, method: str, kernel, petsc_options: dict | None) -> float | None:
-    """ρ of P_ρ, the matrix the λ_min multigrid is built from: the radius within which the pairs
-    carry ``solve.lambda_min_pc_moment`` of -L's long-wave moment (``Kernel.radius_keeping_moment``);
-    None (the multigrid built from -L itself) when that is 1, when λ_min's ``method`` is not
-    gd-hypre or gd-gamg, or when the command line hands λ_min to another eigensolver or preconditioner."""
-    if not case.solve.extremes or case.solve.lambda_min_pc_moment >= 1.0:
-        return None
-    if method not in PRECONDITIONED:
-        return None
-    user = petsc_options or {}
-    eps_type = user.get("lambda_min_eps_type", user.get("eps_type", "gd"))
-    st_type = user.get("lambda_min_st_type", user.get("st_type", "precond"))
-    if eps_type not in DAVIDSON or st_type != "precond":
-        return None
-    return kernel.radius_keeping_moment(case.solve.lambda_min_pc_moment)
 
 
 def smallest_kept_diagonal(rows: LocalRows) -> float:

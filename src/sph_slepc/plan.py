@@ -24,6 +24,7 @@ import os
 from dataclasses import dataclass, field
 
 from .config import lambda_min_ncv
+from .methods import preconditioner_radius
 
 BASE = 130e6
 TREE_BYTES = 120.0
@@ -76,8 +77,9 @@ def nnz_per_row(dim: int, support_radius: float, spacing: float) -> float:
     return ball_volume(dim, support_radius / spacing) + 1.0
 
 
-def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
-    """The plan of ``case`` on ``ranks`` ranks with the λ methods ``methods``."""
+def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | None = None) -> Plan:
+    """The plan of ``case`` on ``ranks`` ranks with the λ methods ``methods`` and the user's
+    PETSc options ``petsc_options`` (they decide, as in the run, whether P_ρ is built)."""
     p = case.particles
     N = p.n_particles
     z = nnz_per_row(p.dim, kernel.support_radius, p.spacing)
@@ -90,10 +92,8 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
     transients = [16.0 * n]  # components: labels only
     plan = Plan(N, ranks, z, matrix_per_rank=matrix)
     # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
-    moment = case.solve.lambda_min_pc_moment
-    pc_share = 0.0
-    if case.solve.extremes and methods["lambda_min"] in AMG_FACTOR and moment < 1.0:
-        pc_share = min(1.0, nnz_per_row(p.dim, kernel.radius_keeping_moment(moment), p.spacing) / z)
+    radius = preconditioner_radius(case, methods["lambda_min"], kernel, petsc_options) if case.solve.extremes else None
+    pc_share = 0.0 if radius is None else min(1.0, nnz_per_row(p.dim, radius, p.spacing) / z)
     # the same pass writes P_ρ's rows: measured 18-20 % more time for a share of 0.3-0.4
     plan.stages.append(("assembly", "bounded blocks into split AIJ arrays" + (", with P_ρ" if pc_share else ""),
                         z * n / ASSEMBLY_RATE * (1.0 + 0.5 * pc_share)))
@@ -106,12 +106,13 @@ def make_plan(case, kernel, ranks: int, methods: dict) -> Plan:
             ncv = (lambda_min_ncv(method, case.solve.lambda_min_ncv) if name == "lambda_min"
                    else case.solve.lambda_max_ncv)
             # the top of a perfect lattice is a plateau: Lanczos on a periodic one about 8 n
-            # products, Krylov–Schur on a free-surface one about 1.6 n^1.6 (2-D, tol 1e-6,
+            # products (on a free-surface one 3.9 n and 1.8 n at n = 300, 500: Dirichlet, tol
+            # 1e-6), Krylov–Schur on a free-surface one about 1.6 n^1.6 (2-D, tol 1e-6,
             # measured: 5 500, 12 700 and 39 000 products at n = 150, 250, 500); disorder makes
             # it a peak that converges in a few restarts
-            if p.is_perfect_periodic_lattice:
+            if p.is_perfect_periodic_lattice or (p.is_perfect_lattice and method == "lanczos"):
                 top = 8.0 * side
-            elif p.is_perfect_lattice and method != "lanczos":
+            elif p.is_perfect_lattice:
                 top = 1.6 * side**1.6
             else:
                 top = 300.0

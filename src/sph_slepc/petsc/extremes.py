@@ -31,31 +31,11 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..error_bounds import cluster_temple_estimate, kato_temple_estimate, residual_scale_for
+from ..methods import DAVIDSON, SLEPC_OPTIONS
 from .eigen import NotConvergedError, merged_options, solve_extreme
 from .lanczos import LanczosError, lanczos_extremes
 
-#: PETSc options of the SLEPc λ_min methods (``-lambda_min_st_pc_hypre_boomeramg_*`` and the
-#: like on the command line override them).  BoomerAMG with HMIS coarsening, ext+i interpolation
-#: and at most 4 weights a row: on 2-D N = 10⁶ jittered its V-cycle costs half of PETSc's default
-#: (Falgout, classical) for the same Davidson iterations (measured: λ_min 44 s against 82 s);
-#: smoothing without CF-relaxation keeps the iterations and cheapens the cycle (docs/solvers.md).
-SLEPC_OPTIONS = {
-    "krylovschur": {"eps_type": "krylovschur"},
-    "gd-gamg": {"eps_type": "gd", "st_pc_type": "gamg"},
-    "gd-hypre": {"eps_type": "gd", "st_pc_type": "hypre", "st_pc_hypre_type": "boomeramg",
-                 "st_pc_hypre_boomeramg_coarsen_type": "HMIS", "st_pc_hypre_boomeramg_interp_type": "ext+i",
-                 "st_pc_hypre_boomeramg_P_max": "4",
-                 "st_pc_hypre_boomeramg_relax_type_down": "SOR/Jacobi",
-                 "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi",
-                 "st_pc_hypre_boomeramg_no_CF": "true"},
-}
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
-#: SLEPc solvers that search the whole starting space (not only its first vector).
-DAVIDSON = ("gd", "jd", "lobpcg")
-#: λ_min methods with a preconditioner (built from ``solve_extremes``' ``preconditioner_mat``).
-PRECONDITIONED = tuple(m for m, o in SLEPC_OPTIONS.items() if "st_pc_type" in o)
-#: λ_min methods started from the box's lowest modes.
-STARTED_FROM_BOX_MODES = tuple(m for m, o in SLEPC_OPTIONS.items() if o["eps_type"] in DAVIDSON)
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
 #: estimate misses the tolerance.
 RETRIES = 4
