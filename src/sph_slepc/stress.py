@@ -455,6 +455,43 @@ def _dense_of_points(x, h=2.0, box=None):
     return _dense(make_kernel("wendland-c2", x.shape[1], h), x, 1.0, box)
 
 
+@_probe("plateau", "λ_max by each rule of auto")
+def probe_lambda_max_rules(ctx):
+    """λ_max on each side of every rule of ``lambda_max_method: auto`` (pipeline.py): the error
+    against a dense eigensolve within its estimate and the tolerance."""
+    from .particles.lattice import STRONG_JITTER
+
+    family, name = "plateau", probe_lambda_max_rules.probe_name
+    sets = [
+        (f"2-D n = 24 periodic, jitter {STRONG_JITTER:g} (the threshold)", _lattice(2, 24, jitter=STRONG_JITTER, seed=3), 1e-8, "lanczos"),
+        ("2-D n = 24 periodic, jitter 0.09 (below it)", _lattice(2, 24, jitter=0.09, seed=3), 1e-8, "krylovschur"),
+        ("2-D 20² free surface, Dirichlet", _lattice(2, 20, periodic=False, free_surface="dirichlet"), 1e-10, "lanczos"),
+        ("3-D 5³ fcc free surface, Neumann", _lattice(3, 5, periodic=False, packing="fcc"), 1e-8, "lanczos"),
+        ("2-D 16² hexagonal free surface, Neumann", _lattice(2, 16, periodic=False, packing="hexagonal"), 1e-6, "krylovschur"),
+        ("Taylor–Green 20², t = 0.3 (a plateau the solve does not resolve)",
+         {"particles": {"kind": "taylor-green", "n": 20, "time": 0.3}, "kernel": {"name": "wendland-c2", "h_over_dr": 2.0},
+          "output": {"plots": False}}, 1e-10, "krylovschur"),
+    ]
+    if ctx.quick:
+        sets = sets[::2] + [sets[-1]]
+    rows = []
+    for case, data, tol, method in sets:
+        data = dict(data, solve={"tol": tol})
+        r = _run(ctx, data)
+        expected = f"{method}, error within its estimate and tol {tol:g}"
+        if r.error:
+            rows.append(_row(family, name, case, expected, r.failed, False))
+            continue
+        dense = _dense_dirichlet(r.case)[0] if r.case.surface.dirichlet else _dense_of_case(r.case)
+        s = r.results.solves["lambda_max"]
+        err = _rel(r.results.lambda_max, dense.lambda_max)
+        estimate = s["relative_error_estimate"]
+        ok = s["method"].startswith(method) and err <= max(estimate, 1e-15) and err <= tol
+        rows.append(_row(family, name, case, expected,
+                         f"{s['method']}, error {err:.1e}, estimate {estimate:.1e}", ok))
+    return rows
+
+
 def _compare_dense(family, name, case, r, ref, rtol=1e-8):
     expected = (f"{ref.n_zero} component{'s' if ref.n_zero > 1 else ''}; λ_min = {ref.lambda_min:.10g}, "
                 f"λ_max = {ref.lambda_max:.10g} (dense) to {rtol:g}")
