@@ -106,16 +106,17 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
             ncv = (lambda_min_ncv(method, case.solve.lambda_min_ncv) if name == "lambda_min"
                    else case.solve.lambda_max_ncv)
             # the top of a perfect lattice is a plateau: Lanczos on a periodic one about 8 n
-            # products (on a free-surface one 3.9 n and 1.8 n at n = 300, 500: Dirichlet, tol
-            # 1e-6), Krylov–Schur on a free-surface one about 1.6 n^1.6 (2-D, tol 1e-6,
-            # measured: 5 500, 12 700 and 39 000 products at n = 150, 250, 500); disorder makes
-            # it a peak that converges in a few restarts
-            if p.is_perfect_periodic_lattice or (p.is_perfect_lattice and method == "lanczos"):
+            # products, on a free-surface one about 4 n (3.9 n and 1.8 n at n = 300, 500:
+            # Dirichlet, tol 1e-6), Krylov–Schur on a free-surface one about 1.6 n^1.6 (2-D, tol
+            # 1e-6, measured: 5 500, 12 700 and 39 000 products at n = 150, 250, 500); disorder
+            # makes it a peak that converges in a few restarts, or in 80-130 Lanczos products
+            # (jittered 0.2, 2-D and 3-D, N = 216 000 to 10⁶)
+            if p.is_perfect_periodic_lattice:
                 top = 8.0 * side
             elif p.is_perfect_lattice:
-                top = 1.6 * side**1.6
+                top = 4.0 * side if method == "lanczos" else 1.6 * side**1.6
             else:
-                top = 300.0
+                top = 150.0 if method == "lanczos" else 300.0
             if method == "lanczos":
                 products = top if name == "lambda_max" else 40.0 * math.sqrt(kappa)
                 transients.append(4 * 8.0 * n)
