@@ -212,6 +212,26 @@ def test_preconditioned_davidson_gives_the_same_lambda_min(write_case, comm, par
     assert abs(res.lambda_min / dense[1] - 1) <= max(s["relative_error_estimate"], 1e-14)
 
 
+def test_davidson_stops_once_the_cluster_estimate_meets_tol(write_case, comm, monkeypatch):
+    """The λ_min Davidson solve stops as soon as the cluster's Temple estimate from SLEPc's
+    residual estimates is below half of tol (``eigen.ESTIMATE_MARGIN``), before the last value,
+    only the gap, reaches ``LOOSE_LAST``: fewer iterations (measured 28 against 30 at 80², 33
+    against 37 at 500²), the same value within both estimates, certified in one attempt (the
+    estimate's honesty against dense eigensolves: the gd-hypre tests above and below)."""
+    from sph_slepc.petsc import eigen
+
+    data = lattice_case(2, 80, jitter=0.2, seed=4)
+    data["solve"] = {"tol": 1e-6, "lambda_min_method": "gd-hypre"}
+    _, res = run(write_case, data, comm)
+    monkeypatch.setattr(eigen, "ESTIMATE_MARGIN", 0.0)  # the loose last value's rule alone
+    _, loose = run(write_case, data, comm)
+    s, t = res.solves["lambda_min"], loose.solves["lambda_min"]
+    assert s["attempts"] == t["attempts"] == 1
+    assert s["iterations"] < t["iterations"]
+    assert s["relative_error_estimate"] <= 1e-6
+    assert abs(res.lambda_min / loose.lambda_min - 1) <= s["relative_error_estimate"] + t["relative_error_estimate"]
+
+
 def test_auto_method_follows_the_estimated_condition_number(write_case):
     from sph_slepc.pipeline import lambda_min_method
 
