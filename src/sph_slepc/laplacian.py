@@ -218,10 +218,7 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, 
     columns, values), columns sorted within each row; a list of that one split, and with
     ``truncation_radius`` the split of P_ρ's rows after it."""
     n = len(targets)
-    i, j, r = tree.pairs_up_to_radius(targets)
-    within = r < tree.radius
-    if not within.all():
-        i, j, r = i[within], j[within], r[within]
+    i, j, r = tree.pairs_within(targets)
     col = tree.index[j]
     # every row has its pair with itself (r = 0: the sources hold the own particles), which is
     # the diagonal entry's place; it and the particle's own images do not enter -L (G_aa = 0)

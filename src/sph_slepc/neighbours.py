@@ -58,11 +58,16 @@ class SourceTree:
     def n_sources(self) -> int:
         return len(self.sorted_index)
 
-    def pairs_up_to_radius(self, targets: np.ndarray):
-        """Every (target i, copy j, distance r) with r <= ``radius``, unfiltered: strided views
-        of one record array (the caller drops r == radius and the pairs it does not want)."""
+    def pairs_within(self, targets: np.ndarray):
+        """Every (target i, copy j, distance r) with r < ``radius`` (SciPy's search keeps
+        r == radius, dropped here only when there are any: the arrays are otherwise strided views
+        of its one record array, used as they are)."""
         pairs = cKDTree(targets).sparse_distance_matrix(self.tree, self.radius, output_type="ndarray")
-        return pairs["i"], pairs["j"], pairs["v"]
+        i, j, r = pairs["i"], pairs["j"], pairs["v"]
+        inside = r < self.radius
+        if inside.all():
+            return i, j, r
+        return i[inside], j[inside], r[inside]
 
     def rank_of(self, global_index: np.ndarray) -> np.ndarray:
         """The ``column_rank`` of source particles given by their global index."""

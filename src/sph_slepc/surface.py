@@ -57,9 +57,7 @@ def surface_measure(
     out = np.zeros(len(own_positions))
     for start in range(0, len(own_positions), _BLOCK_ROWS):
         stop = min(len(own_positions), start + _BLOCK_ROWS)
-        i, j, r = tree.pairs_up_to_radius(own_positions[start:stop])
-        inside = r < tree.radius
-        i, j, r = i[inside], j[inside], r[inside]
+        i, j, r = tree.pairs_within(own_positions[start:stop])
         vb = source_volumes[tree.source[j]]
         term = -vb * r * kernel.dw(r) if criterion == "divergence" else vb * kernel.w(r)
         out[start:stop] = np.bincount(i, weights=term, minlength=stop - start)
