@@ -164,7 +164,7 @@ def assemble_rows(
     while start < n_rows:
         stop = min(n_rows, start + block)
         vols = None if not per_particle else (np.asarray(own_volumes[start:stop], dtype=float), src_vol)
-        parts = _block_rows(kernel, volume, row_start + start, own_positions[start:stop], tree, n_global,
+        parts = _block_rows(kernel, volume, row_start + start, own_positions[start:stop], tree,
                             row_start, own_end, vols, truncation_radius)
         for out, part in zip(outputs, parts):
             out.add(start, stop, part)
@@ -211,7 +211,7 @@ class _SplitRows:
         )
 
 
-def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, n_global, own_start, own_end, vols,
+def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start, own_end, vols,
                 truncation_radius=None):
     """Rows ``first_row ..`` of -L (or S) split into the diagonal block (per-row counts, local
     columns, values; the diagonal entry included) and the off-diagonal block (counts, global

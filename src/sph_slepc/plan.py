@@ -92,7 +92,7 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     transients = [16.0 * n]  # components: labels only
     plan = Plan(N, ranks, z, matrix_per_rank=matrix)
     # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
-    radius = preconditioner_radius(case, methods["lambda_min"], kernel, petsc_options) if case.solve.extremes else None
+    radius = preconditioner_radius(case, methods["lambda_min"], kernel, petsc_options)
     pc_share = 0.0 if radius is None else min(1.0, nnz_per_row(p.dim, radius, p.spacing) / z)
     # the same pass writes P_ρ's rows: measured 18-20 % more time for a share of 0.3-0.4
     plan.stages.append(("assembly", "bounded blocks into split AIJ arrays" + (", with P_ρ" if pc_share else ""),
