@@ -6,14 +6,20 @@
 ``--pc-moment`` assembles P_ρ, the multigrid's matrix, in the same pass (as gd-hypre runs do);
 the rate counts -L's non-zeros only.
 
-Prints a table (median over repeats, slowest rank) and writes benchmarks/out/assembly-*.json.
+Prints a table (slowest rank: the first pass, which is what a run does once in a fresh process,
+and the median over repeats, which reuse the first pass's pages) and writes
+benchmarks/out/assembly-*.json.
 """
 import argparse
 import json
 import os
 import time
 
-import numpy as np
+from sph_slepc.runtime import set_environment_defaults
+
+set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
+
+import numpy as np  # noqa: E402
 from mpi4py import MPI
 
 from sph_slepc.kernels import make_kernel
@@ -62,12 +68,13 @@ def main():
         print(f"d = {args.dim}, n = {args.n}, N = {N}, {comm.size} ranks, {args.kernel}, h/δr = {args.h_over_dr}, "
               f"jitter {args.jitter}: {nnz_rank} non-zeros on the busiest rank"
               + ("" if radius is None else f", and P_ρ at {args.pc_moment:g} of the moment"))
-        print(f"{'stage':<16}{'median s':>12}{'M nnz/s/rank':>16}")
+        print(f"{'stage':<16}{'first s':>10}{'median s':>10}{'M nnz/s/rank':>14}{'(first)':>9}")
         table = {}
         for key, times in stages.items():
-            med = float(np.median(times))
-            table[key] = {"median_s": med, "times_s": times, "nnz_per_s_per_rank": nnz_rank / med}
-            print(f"{key:<16}{med:12.4f}{nnz_rank / med / 1e6:16.2f}")
+            med, first = float(np.median(times)), times[0]
+            table[key] = {"median_s": med, "first_s": first, "times_s": times, "nnz_per_s_per_rank": nnz_rank / med,
+                          "nnz_per_s_per_rank_first": nnz_rank / first}
+            print(f"{key:<16}{first:10.4f}{med:10.4f}{nnz_rank / med / 1e6:14.2f}{nnz_rank / first / 1e6:9.2f}")
         os.makedirs(os.path.join(os.path.dirname(__file__), "out"), exist_ok=True)
         out = os.path.join(os.path.dirname(__file__), "out", f"assembly-d{args.dim}-n{args.n}-r{comm.size}"
                            + ("" if radius is None else f"-pc{args.pc_moment:g}") + ".json")

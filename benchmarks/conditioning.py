@@ -20,7 +20,11 @@ import csv
 import os
 import sys
 
-import numpy as np
+from sph_slepc.runtime import set_environment_defaults
+
+set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _util import out_path  # noqa: E402

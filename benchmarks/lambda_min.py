@@ -34,6 +34,10 @@ import sys
 import tempfile
 import time
 
+from sph_slepc.runtime import set_environment_defaults
+
+set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 

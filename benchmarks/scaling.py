@@ -38,6 +38,10 @@ import sys
 import tempfile
 import time
 
+from sph_slepc.runtime import set_environment_defaults
+
+set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 BYTES_PER_NONZERO = 12
 TARGET_FACTOR, TARGET_EXTRA_MB = 3.0, 300.0

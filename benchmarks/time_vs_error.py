@@ -13,7 +13,11 @@ import json
 import os
 import time
 
-import numpy as np
+from sph_slepc.runtime import set_environment_defaults
+
+set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
+
+import numpy as np  # noqa: E402
 from mpi4py import MPI
 
 from sph_slepc import theory

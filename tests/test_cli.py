@@ -175,3 +175,28 @@ def test_a_run_that_cannot_fit_is_refused_before_any_work(tmp_path):
     assert len(line.splitlines()) == 1 and "particles" in line and "GiB is available" in line, line
     assert "Traceback" not in done.stderr and done.stdout == ""
     assert (tmp_path / "r.h5").read_bytes() == before
+
+
+_ENTRY_POINT_THEN_NUMPY = """
+import runpy, sys
+assert "numpy" not in sys.modules  # the package itself imports no NumPy
+sys.argv = ["sph_slepc", "--help"]
+try:
+    runpy.run_module("sph_slepc", run_name="__main__")
+except SystemExit:
+    pass
+import numpy.core.multiarray as m
+print(m._get_madvise_hugepage())
+"""
+
+
+@pytest.mark.parametrize("user_value, numpy_sees", [(None, "False"), ("1", "True")])
+def test_the_entry_point_sets_numpy_pages_before_numpy_is_imported(user_value, numpy_sees):
+    """``python -m sph_slepc`` turns NumPy's huge pages off before NumPy's import
+    (``runtime.ENVIRONMENT_DEFAULTS``, docs/solvers.md §4); a value in the user's environment wins."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    if user_value is not None:
+        env["NUMPY_MADVISE_HUGEPAGE"] = user_value
+    out = subprocess.run([sys.executable, "-c", _ENTRY_POINT_THEN_NUMPY], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [numpy_sees]
