@@ -254,7 +254,7 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
     local = (col >= own_start) & (col < own_end)
     splits = [_split(row, col, value, local, n, own_start)]
     if inside is not None:  # P_ρ: the entries within ρ and the diagonal, which is their own
-        kept = inside | on_diagonal
+        kept = np.flatnonzero(inside | on_diagonal)
         row, col, local, on_diagonal = row[kept], col[kept], local[kept], on_diagonal[kept]
         value = (value if value_inside is None else value_inside)[kept]
         if vols is None:
@@ -266,5 +266,8 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
 
 
 def _split(row, col, value, local, n, own_start):
-    return (np.bincount(row[local], minlength=n), (col[local] - own_start).astype(INDEX_DTYPE), value[local],
-            np.bincount(row[~local], minlength=n), col[~local].astype(INDEX_DTYPE), value[~local])
+    # index arrays, not boolean masks: NumPy's masked copy is several times slower on a mask
+    # without long runs (P_ρ's entries, a rank's edge)
+    on, off = np.flatnonzero(local), np.flatnonzero(~local)
+    return (np.bincount(row[on], minlength=n), (col[on] - own_start).astype(INDEX_DTYPE), value[on],
+            np.bincount(row[off], minlength=n), col[off].astype(INDEX_DTYPE), value[off])
