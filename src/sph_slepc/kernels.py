@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.polynomial import Polynomial
@@ -127,9 +127,18 @@ def _spline_pieces(name: str) -> list[_Piece]:
     return pieces
 
 
+@lru_cache(maxsize=None)
+def _legendre_nodes(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """NumPy's ``leggauss`` on [-1, 1], computed once an order (it solves an eigenproblem: the
+    bisection for ρ, ``Kernel.radius_keeping_moment``, asked for it 61 times a run)."""
+    x, wq = np.polynomial.legendre.leggauss(order)
+    x.flags.writeable = wq.flags.writeable = False
+    return x, wq
+
+
 def gauss_legendre(a: float, b: float, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on [a, b]."""
-    x, wq = np.polynomial.legendre.leggauss(order)
+    x, wq = _legendre_nodes(order)
     return 0.5 * (b - a) * x + 0.5 * (b + a), 0.5 * (b - a) * wq
 
 
