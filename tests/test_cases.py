@@ -11,8 +11,11 @@ from conftest import brute_force_operator
 from sph_slepc.config import load_case
 
 _ROOT = os.path.join(os.path.dirname(__file__), "..", "cases")
-#: every shipped case once (``cases/cartesian-2d-n10.yaml`` links to the paper's)
-CASES = sorted({os.path.realpath(p) for p in glob.glob(os.path.join(_ROOT, "**", "*.yaml"), recursive=True)})
+_BENCHMARK_CASES = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "cases")
+#: every shipped case once (``cases/cartesian-2d-n10.yaml`` links to the paper's), and the
+#: benchmarks' case files
+CASES = sorted({os.path.realpath(p) for root in (_ROOT, _BENCHMARK_CASES)
+                for p in glob.glob(os.path.join(root, "**", "*.yaml"), recursive=True)})
 TINY_N = {1: 24, 2: 9, 3: 5}
 
 
@@ -20,7 +23,7 @@ def test_cases_are_shipped():
     assert len(CASES) >= 8
 
 
-@pytest.mark.parametrize("path", CASES, ids=lambda p: os.path.relpath(p, os.path.realpath(_ROOT)))
+@pytest.mark.parametrize("path", CASES, ids=lambda p: os.path.relpath(p, os.path.realpath(os.path.join(_ROOT, ".."))))
 def test_shipped_case_at_tiny_size(path, tmp_path, comm):
     from sph_slepc.pipeline import run_case
     from sph_slepc.results import read_results, write_results
