@@ -7,7 +7,8 @@ array of 4 MiB or more.  The rows of -L are written once, block by block, into s
 about 12 bytes a non-zero, so the run pays for faulting those pages in: on the 2-core Firecracker
 VM this project is measured on, a huge page's first touch cost about 2.5 s a GiB against 0.4 s
 a GiB for 4 KiB pages, and 3-D N = 216 000 assembled -L and P_ρ in one pass of 4.0-4.2 s
-against 5.1-6.1 s, while a product with the matrix took 1-4 % longer (docs/solvers.md §4).
+against 5.3-6.2 s, while a product with the matrix took 1-4 % longer (4-7 % at 3-D N = 10⁶,
+where the whole run came out even; docs/solvers.md §4).
 Where huge pages fault in fast (bare metal), ``NUMPY_MADVISE_HUGEPAGE=1`` in the environment
 wins over this default."""
 from __future__ import annotations
