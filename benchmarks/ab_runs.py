@@ -25,13 +25,8 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-#: the environment as the user started this script, before ``scaling`` applies this checkout's
-#: process defaults (``runtime.ENVIRONMENT_DEFAULTS``): each tree's runs get its own defaults
-USER_ENVIRON = dict(os.environ)
 
 from scaling import child_env  # noqa: E402
-
-from sph_slepc.runtime import ENVIRONMENT_DEFAULTS  # noqa: E402
 
 #: The watcher: runs its arguments and prints the peak resident KiB of its largest descendant.
 WATCHER = ("import resource, subprocess, sys\n"
@@ -46,9 +41,6 @@ def run_once(tree: str | None, case: str, ranks: int, mpiexec: str, extra: list[
     import h5py
 
     env = child_env()
-    for key in ENVIRONMENT_DEFAULTS:  # unless the user set it, a tree's CLI applies its own default
-        if key not in USER_ENVIRON:
-            env.pop(key, None)
     src = os.path.join(tree, "src") if tree else os.path.join(os.path.dirname(HERE), "src")
     env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     with tempfile.TemporaryDirectory() as tmp:

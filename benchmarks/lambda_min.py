@@ -36,8 +36,6 @@ import time
 
 from sph_slepc.runtime import set_environment_defaults
 
-set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
@@ -47,6 +45,7 @@ EVENTS = ("PCSetUp", "PCApply", "MatMult")
 
 
 def run_one(args) -> None:
+    set_environment_defaults()  # before NumPy is first imported, as ``python -m sph_slepc`` does
     import dataclasses
 
     from mpi4py import MPI

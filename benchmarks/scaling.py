@@ -40,8 +40,6 @@ import time
 
 from sph_slepc.runtime import set_environment_defaults
 
-set_environment_defaults()  # before NumPy is imported, as ``python -m sph_slepc`` does
-
 HERE = os.path.dirname(os.path.abspath(__file__))
 BYTES_PER_NONZERO = 12
 TARGET_FACTOR, TARGET_EXTRA_MB = 3.0, 300.0
@@ -56,6 +54,7 @@ def peak_rss_mb() -> float:
 # -- one size, in this process -------------------------------------------------------------------
 
 def run_one(args) -> None:
+    set_environment_defaults()  # before NumPy is first imported, as ``python -m sph_slepc`` does
     import numpy as np
     from mpi4py import MPI
 
