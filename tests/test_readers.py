@@ -311,13 +311,15 @@ def test_m_over_rho_volumes_through_the_pipeline_match_the_dense_symmetrised_mat
         np.testing.assert_allclose(res.volumes, v)
 
 
+@pytest.mark.parametrize("method,stored", [("gd-hypre", "gd/precond/hypre"), ("davidson-hypre", "davidson/hypre")])
 @pytest.mark.parametrize("constant_mode", ["deflate", "pin"])
-def test_m_over_rho_volumes_with_the_multigrid_of_the_truncated_matrix(files, write_case, comm, constant_mode):
-    """gd-hypre on per-particle volumes: its multigrid is built from P_ρ of S (the pairs within ρ,
-    D_a of those alone), while λ_min is S's, against a dense solve of the matrix built
+def test_m_over_rho_volumes_with_the_multigrid_of_the_truncated_matrix(files, write_case, comm, constant_mode,
+                                                                        method, stored):
+    """A Davidson λ_min on per-particle volumes: its multigrid is built from P_ρ of S (the pairs
+    within ρ, D_a of those alone), while λ_min is S's, against a dense solve of the matrix built
     independently."""
     _, res, dense, _ = _m_over_rho_run(files, write_case, comm,
-                                       {"tol": 1e-9, "lambda_min_method": "gd-hypre", "constant_mode": constant_mode})
+                                       {"tol": 1e-9, "lambda_min_method": method, "constant_mode": constant_mode})
     solve = res.solves["lambda_min"]
-    assert solve["method"] == "gd/precond/hypre" and 0 < solve["pc_matrix_nnz"] < res.nnz
+    assert solve["method"] == stored and 0 < solve["pc_matrix_nnz"] < res.nnz
     assert res.lambda_min == pytest.approx(dense[1] if constant_mode == "deflate" else dense[0], rel=1e-9)

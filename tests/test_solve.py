@@ -212,18 +212,20 @@ def test_preconditioned_davidson_gives_the_same_lambda_min(write_case, comm, par
     assert abs(res.lambda_min / dense[1] - 1) <= max(s["relative_error_estimate"], 1e-14)
 
 
-def test_davidson_stops_once_the_cluster_estimate_meets_tol(write_case, comm, monkeypatch):
-    """The λ_min Davidson solve stops as soon as the cluster's Temple estimate from SLEPc's
-    residual estimates is below half of tol (``eigen.ESTIMATE_MARGIN``), before the last value,
-    only the gap, reaches ``LOOSE_LAST``: fewer iterations (measured 28 against 30 at 80², 33
-    against 37 at 500²), the same value within both estimates, certified in one attempt (the
-    estimate's honesty against dense eigensolves: the gd-hypre tests above and below)."""
-    from sph_slepc.petsc import eigen
+@pytest.mark.parametrize("method,module", [("gd-hypre", "eigen"), ("davidson-hypre", "davidson")])
+def test_davidson_stops_once_the_cluster_estimate_meets_tol(write_case, comm, monkeypatch, method, module):
+    """The λ_min Davidson solve stops as soon as the cluster's Temple estimate from the residuals
+    (SLEPc's estimates, or the project's Davidson's own) is below half of tol (``ESTIMATE_MARGIN``),
+    before the last value, only the gap, reaches ``LOOSE_LAST``: fewer iterations (gd-hypre,
+    measured 28 against 30 at 80², 33 against 37 at 500²), the same value within both estimates,
+    certified in one attempt (the estimate's honesty against dense eigensolves: test_hypre.py)."""
+    import importlib
 
     data = lattice_case(2, 80, jitter=0.2, seed=4)
-    data["solve"] = {"tol": 1e-6, "lambda_min_method": "gd-hypre"}
+    data["solve"] = {"tol": 1e-6, "lambda_min_method": method}
     _, res = run(write_case, data, comm)
-    monkeypatch.setattr(eigen, "ESTIMATE_MARGIN", 0.0)  # the loose last value's rule alone
+    # the loose last value's rule alone
+    monkeypatch.setattr(importlib.import_module(f"sph_slepc.petsc.{module}"), "ESTIMATE_MARGIN", 0.0)
     _, loose = run(write_case, data, comm)
     s, t = res.solves["lambda_min"], loose.solves["lambda_min"]
     assert s["attempts"] == t["attempts"] == 1
@@ -241,11 +243,11 @@ def test_auto_method_follows_the_estimated_condition_number(write_case):
 
     # Eq. (36): κ ≈ 1.944 (L / 6.62)²: 160 at L = 60, 442 at L = 100, 3 980 at L = 300
     assert method(2, 60) == "krylovschur"
-    assert method(2, 100) == "gd-hypre"
-    assert method(2, 300) == "gd-hypre"
-    assert method(3, 30) == "krylovschur"  # κ ≈ 40
-    assert method(3, 45) == "gd-hypre"  # κ ≈ 90: in 3-D the products cost more, the crossover is lower
-    assert method(2, 300, periodic=False) == "gd-hypre"
+    assert method(2, 100) == "davidson-hypre"
+    assert method(2, 300) == "davidson-hypre"
+    assert method(3, 20) == "krylovschur"  # κ ≈ 18
+    assert method(3, 30) == "davidson-hypre"  # κ ≈ 40: in 3-D the products cost more, the crossover is lower
+    assert method(2, 300, periodic=False) == "davidson-hypre"
 
 
 @pytest.mark.parametrize("tol", [1e-6, 1e-10])
@@ -353,12 +355,14 @@ def test_residual_tolerance_stops_where_the_residual_alone_certifies(write_case,
     assert error <= max(s["relative_error_estimate"], (top[0] - top[1]) / top[0], 1e-15)
 
 
+@pytest.mark.parametrize("method", ["gd-hypre", "davidson-hypre"])
 @pytest.mark.parametrize("eps_type", ["gd", "jd", "lobpcg"])
-def test_every_preconditioned_solver_of_the_command_line_certifies_lambda_min(write_case, comm, eps_type):
+def test_every_preconditioned_solver_of_the_command_line_certifies_lambda_min(write_case, comm, eps_type, method):
     """``-lambda_min_eps_type`` gd, jd or lobpcg on the gd-hypre solve (its basis sized for the
-    solver: LOBPCG keeps three blocks of nev), against a dense eigensolve."""
+    solver: LOBPCG keeps three blocks of nev), or on davidson-hypre's (which it hands to SLEPc with
+    the same preconditioner), against a dense eigensolve."""
     data = lattice_case(2, 30, jitter=0.2, seed=11)
-    data["solve"] = {"tol": 1e-6, "lambda_min_method": "gd-hypre"}
+    data["solve"] = {"tol": 1e-6, "lambda_min_method": method}
     case, res = run(write_case, data, comm, petsc_options={"lambda_min_eps_type": eps_type})
     exact = np.linalg.eigvalsh(brute_force_case(case))[1]
     s = res.solves["lambda_min"]
@@ -373,13 +377,20 @@ TRUNCATED = [
     (2, 24, {"periodic": False, "free_surface": "dirichlet"}, "gd-hypre", "deflate"),
     (2, 20, {"jitter": 0.1, "seed": 2}, "gd-hypre", "pin"),
     (3, 9, {"jitter": 0.2, "seed": 5}, "gd-hypre", "deflate"),
+    (2, 30, {"jitter": 0.2, "seed": 11}, "davidson-hypre", "deflate"),
+    (2, 24, {"jitter": 0.2, "seed": 4}, "davidson-gamg", "deflate"),
+    (2, 24, {"periodic": False, "free_surface": "dirichlet"}, "davidson-hypre", "deflate"),
+    (2, 20, {"jitter": 0.1, "seed": 2}, "davidson-hypre", "pin"),
+    (3, 9, {"jitter": 0.2, "seed": 5}, "davidson-hypre", "deflate"),
 ]
+STORED_METHOD = {"gd-hypre": "gd/precond/hypre", "gd-gamg": "gd/precond/gamg",
+                 "davidson-hypre": "davidson/hypre", "davidson-gamg": "davidson/gamg"}
 
 
 @pytest.mark.parametrize("dim,n,particles,method,constant_mode", TRUNCATED)
 def test_the_multigrid_built_from_the_truncated_matrix_certifies_lambda_min(write_case, comm, dim, n, particles,
                                                                           method, constant_mode):
-    """gd-hypre and gd-gamg build their multigrid from P_ρ (the pairs within ρ, 0.7 of -L's
+    """The Davidson methods build their multigrid from P_ρ (the pairs within ρ, 0.7 of -L's
     long-wave moment): a sparser matrix, while the eigenvalue is still that of -L (or of its
     Dirichlet or pinned reduction), against a dense eigensolve."""
     data = lattice_case(dim, n, **particles)
@@ -392,21 +403,22 @@ def test_the_multigrid_built_from_the_truncated_matrix_certifies_lambda_min(writ
     exact = dense[0] if surface is not None or constant_mode == "pin" else dense[1]
     s = res.solves["lambda_min"]
     kernel = make_kernel("wendland-c2", dim, 2.0)
-    assert s["method"] == f"gd/precond/{method[3:]}"
+    assert s["method"] == STORED_METHOD[method]
     assert s["pc_matrix_radius"] == pytest.approx(kernel.radius_keeping_moment(0.7), rel=1e-12)
     assert 0 < s["pc_matrix_nnz"] < 0.6 * res.nnz
     assert s["relative_error_estimate"] <= 1e-8
     assert abs(res.lambda_min / exact - 1) <= max(s["relative_error_estimate"], 1e-13)
 
 
-def test_the_multigrid_falls_back_to_the_operator_when_the_truncation_strips_a_particle(write_case, comm):
+@pytest.mark.parametrize("method", ["gd-hypre", "davidson-hypre"])
+def test_the_multigrid_falls_back_to_the_operator_when_the_truncation_strips_a_particle(write_case, comm, method):
     """``lambda_min_pc_moment`` so small that ρ is below the nearest-neighbour distance: P_ρ
     would be zero, so the multigrid is built from -L itself (and ``1`` asks for that outright);
     the same λ_min all three ways."""
     values = {}
     for moment in (0.7, 0.01, 1.0):
         data = lattice_case(2, 24, jitter=0.2, seed=3)
-        data["solve"] = {"tol": 1e-9, "lambda_min_method": "gd-hypre", "lambda_min_pc_moment": moment}
+        data["solve"] = {"tol": 1e-9, "lambda_min_method": method, "lambda_min_pc_moment": moment}
         case, res = run(write_case, data, comm)
         s = res.solves["lambda_min"]
         assert (s["pc_matrix_nnz"] > 0) == (moment == 0.7)
@@ -417,9 +429,10 @@ def test_the_multigrid_falls_back_to_the_operator_when_the_truncation_strips_a_p
         assert value == pytest.approx(exact, rel=1e-9)
 
 
-def test_the_truncated_matrix_is_not_built_for_a_solver_without_its_preconditioner(write_case, comm):
+@pytest.mark.parametrize("method", ["gd-hypre", "davidson-hypre"])
+def test_the_truncated_matrix_is_not_built_for_a_solver_without_its_preconditioner(write_case, comm, method):
     data = lattice_case(2, 24, jitter=0.2, seed=3)
-    data["solve"] = {"tol": 1e-8, "lambda_min_method": "gd-hypre"}
+    data["solve"] = {"tol": 1e-8, "lambda_min_method": method}
     case, res = run(write_case, data, comm, petsc_options={"lambda_min_eps_type": "krylovschur"})
     s = res.solves["lambda_min"]
     assert s["method"] == "krylovschur/shift" and s["pc_matrix_nnz"] == -1

@@ -31,16 +31,15 @@ from .particles import (
 
 SPECTRUM_MODES = ("none", "full", "density")
 CONSTANT_MODES = ("deflate", "pin")
-LAMBDA_MIN_METHODS = ("auto", "lanczos", "krylovschur", "gd-gamg", "gd-hypre")
+LAMBDA_MIN_METHODS = ("auto", "lanczos", "krylovschur", "gd-gamg", "gd-hypre", "davidson-hypre", "davidson-gamg")
 LAMBDA_MAX_METHODS = ("auto", "lanczos", "krylovschur")
-#: ``lambda_min_method: auto`` takes gd-hypre above this condition number (by dimension) estimated
-#: by Eq. (36), Krylov–Schur below it: measured crossovers (jittered, tol 1e-6, 2 ranks,
-#: 2026-12-16, gd-hypre started from the box's lowest modes with the cluster's estimate) in 2-D
-#: between n = 60 (κ ≈ 160: Krylov–Schur 0.90× gd-hypre's time) and n = 100 (κ ≈ 440: gd-hypre
-#: 0.56× Krylov–Schur's), in 3-D between n = 30 (κ ≈ 40: Krylov–Schur 0.47×) and n = 45 (κ ≈ 90:
-#: gd-hypre 0.85×), where the products cost 5 times more; 1-D, not measured, as 2-D.
-#: See README, "Scale", and docs/solvers.md.
-GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
+#: ``lambda_min_method: auto`` takes davidson-hypre above this condition number (by dimension)
+#: estimated by Eq. (36), Krylov–Schur below it: measured crossovers (jittered, tol 1e-6, 2 ranks,
+#: 2026-12-16, `benchmarks/lambda_min.py`, medians of 3 and 2 alternating rounds) in 2-D between
+#: n = 60 (κ ≈ 160: davidson-hypre 1.14× Krylov–Schur's time) and n = 100 (κ ≈ 440: 0.53×), in
+#: 3-D between n = 20 (κ ≈ 18: 1.66×) and n = 30 (κ ≈ 40: 0.42×), where the products cost 5
+#: times more; 1-D, not measured, as 2-D.  See README, "Scale", and docs/solvers.md.
+DAVIDSON_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 25.0}
 #: Search space of the λ_min solve when ``solve.lambda_min_ncv`` is 0: Krylov–Schur 32 (2-D
 #: N = 360 000: 21 s against 33 s with SLEPc's 16); a Davidson solve 12 (its basis and work
 #: vectors are about 4 ncv vectors: jittered, gd-hypre, against 16: 2-D N = 10⁶ tol 1e-6 λ_min
@@ -48,7 +47,7 @@ GD_HYPRE_ABOVE_KAPPA = {1: 200.0, 2: 200.0, 3: 70.0}
 #: N = 250 000 the same time, 0.335 against 0.356 GiB; N = 90 000 tol 1e-8 the same; with 32:
 #: 1.41 GB against 1.24 with 16).  Every solve takes at least 2 nev + 2, so 16 in 3-D (nev 7):
 #: 3-D N = 10⁶ at 14 took 44 iterations, λ_min 93 s, against 37 and 81 s at 16.
-LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 12, "gd-gamg": 12}
+LAMBDA_MIN_NCV = {"krylovschur": 32, "gd-hypre": 12, "gd-gamg": 12, "davidson-hypre": 12, "davidson-gamg": 12}
 
 
 def lambda_min_ncv(method: str, asked: int = 0) -> int:
@@ -352,13 +351,13 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "lambda_min_method": (C.choice(*LAMBDA_MIN_METHODS), "auto", "λ_min eigensolver"),
         "lambda_max_method": (C.choice(*LAMBDA_MAX_METHODS), "auto", "λ_max eigensolver (auto: lanczos on perfect lattices but hexagonal and 1-D free-surface ones, and on lattices jittered by ≥ 0.1 δr; else krylovschur)"),
         "max_steps": (C.integer(10), 100000, "most matrix-vector products of the Lanczos run"),
-        "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_min solve converges (0: 2d + 1)"),
+        "lambda_min_nev": (C.integer(0, 64), 0, "eigenvalues the λ_min solve converges (0: 2d + 1)"),
         "lambda_max_nev": (C.integer(0, 64), 0, "eigenvalues the SLEPc λ_max solve converges (0: 2d + 1 on perfect lattices, else 3)"),
         "lambda_min_ncv": (C.integer(0), 0, "search space of the λ_min solve (0: 32 for Krylov–Schur, 12 for "
-                           "gd-hypre and gd-gamg)"),
+                           "the Davidson methods)"),
         "lambda_max_ncv": (C.integer(16), 40, "Krylov subspace size of the λ_max solve"),
         "lambda_min_pc_moment": (C.number(0, 1, lo_open=True), 0.7,
-                                 "share of -L's long-wave moment kept by the matrix that gd-hypre and gd-gamg build "
+                                 "share of -L's long-wave moment kept by the matrix that the Davidson methods build "
                                  "their multigrid from (the pairs within ρ; 1: -L itself)"),
         "density": (dict, {}, "spectral-density settings"),
         "preconditioners": (C.names(*PRECONDITIONERS), (), "preconditioners whose M⁻¹(-L) spectrum and CG solve are studied"),

@@ -19,19 +19,32 @@ SLEPC_OPTIONS = {
                  "st_pc_hypre_boomeramg_relax_type_up": "backward-SOR/Jacobi",
                  "st_pc_hypre_boomeramg_no_CF": "true"},
 }
+#: λ_min methods by the project's own preconditioned Davidson (``petsc/davidson.py``: K⁻¹ r once a
+#: step, no Olsen projector), with the options of their preconditioner: the multigrids of gd-hypre
+#: and gd-gamg, under the same prefix (``-lambda_min_st_pc_*``), as a ``preonly`` solve.
+OWN_DAVIDSON = {
+    "davidson-hypre": {"st_ksp_type": "preonly",
+                       **{k: v for k, v in SLEPC_OPTIONS["gd-hypre"].items() if k.startswith("st_")}},
+    "davidson-gamg": {"st_ksp_type": "preonly",
+                      **{k: v for k, v in SLEPC_OPTIONS["gd-gamg"].items() if k.startswith("st_")}},
+}
+#: The SLEPc method that a command-line ``-eps_type`` turns an own Davidson method into (the same
+#: preconditioner, SLEPc's solver).
+SLEPC_COUNTERPART = {"davidson-hypre": "gd-hypre", "davidson-gamg": "gd-gamg"}
 #: SLEPc solvers that search the whole starting space (not only its first vector).
 DAVIDSON = ("gd", "jd", "lobpcg")
 #: λ_min methods with a preconditioner (built from ``solve_extremes``' ``preconditioner_mat``).
-PRECONDITIONED = tuple(m for m, o in SLEPC_OPTIONS.items() if "st_pc_type" in o)
+PRECONDITIONED = tuple(m for m, o in SLEPC_OPTIONS.items() if "st_pc_type" in o) + tuple(OWN_DAVIDSON)
 #: λ_min methods started from the box's lowest modes.
-STARTED_FROM_BOX_MODES = tuple(m for m, o in SLEPC_OPTIONS.items() if o["eps_type"] in DAVIDSON)
+STARTED_FROM_BOX_MODES = (tuple(m for m, o in SLEPC_OPTIONS.items() if o["eps_type"] in DAVIDSON)
+                          + tuple(OWN_DAVIDSON))
 
 
 def preconditioner_radius(case, method: str, kernel, petsc_options: dict | None) -> float | None:
     """ρ of P_ρ, the matrix the λ_min multigrid is built from: the radius within which the pairs
     carry ``solve.lambda_min_pc_moment`` of -L's long-wave moment (``Kernel.radius_keeping_moment``);
-    None (the multigrid built from -L itself) when that is 1, when λ_min's ``method`` is not
-    gd-hypre or gd-gamg, or when the command line hands λ_min to another eigensolver or preconditioner."""
+    None (the multigrid built from -L itself) when that is 1, when λ_min's ``method`` has no
+    multigrid, or when the command line hands λ_min to another eigensolver or preconditioner."""
     if not case.solve.extremes or case.solve.lambda_min_pc_moment >= 1.0:
         return None
     if method not in PRECONDITIONED:

@@ -13,7 +13,7 @@ from petsc4py import PETSc
 from slepc4py import SLEPc
 
 from .box_modes import lowest_box_modes
-from .config import GD_HYPRE_ABOVE_KAPPA, Case, CaseError, lambda_min_ncv
+from .config import DAVIDSON_ABOVE_KAPPA, Case, CaseError, lambda_min_ncv
 from .kernels import make_kernel
 from .laplacian import LocalRows, assemble_rows
 from .memory import release_freed_memory
@@ -88,8 +88,8 @@ def assemble_matrix(particles, kernel, comm: MPI.Comm) -> tuple[PETSc.Mat, Local
 def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     """The λ_min method of the case, ``auto`` resolved from κ estimated by Eq. (36),
     ``κ ≈ F∞ (L/(2πσ))²`` with L the longest side of the particle set: Krylov–Schur below
-    ``GD_HYPRE_ABOVE_KAPPA`` of the set's dimension, gd-hypre (Davidson preconditioned by
-    BoomerAMG, whose iterations hardly grow with N) above."""
+    ``DAVIDSON_ABOVE_KAPPA`` of the set's dimension, davidson-hypre (the project's Davidson,
+    ``petsc/davidson.py``, preconditioned by BoomerAMG, whose iterations hardly grow with N) above."""
     method = case.solve.lambda_min_method
     if method != "auto":
         return method, "as the case asks"
@@ -102,14 +102,14 @@ def lambda_min_method(case: Case, kernel) -> tuple[str, str]:
     kappa = condition_number_eq36(kernel, longest / spacing, spacing)
     if not case.particles.periodic:  # the lowest mode is a half wave: λ_min ≈ (π/L)² (Neumann), d (π/L)² (Dirichlet)
         kappa *= 4.0 / (case.particles.dim if case.surface.dirichlet else 1.0)
-    threshold = GD_HYPRE_ABOVE_KAPPA[case.particles.dim]
-    method = "gd-hypre" if kappa > threshold else "krylovschur"
+    threshold = DAVIDSON_ABOVE_KAPPA[case.particles.dim]
+    method = "davidson-hypre" if kappa > threshold else "krylovschur"
     half_wave = "" if case.particles.periodic else ", λ_min of a half wave"
-    return method, f"κ ≈ {kappa:.3g} by Eq. (36){half_wave} ({'above' if method == 'gd-hypre' else 'below'} {threshold:g})"
+    return method, f"κ ≈ {kappa:.3g} by Eq. (36){half_wave} ({'above' if method == 'davidson-hypre' else 'below'} {threshold:g})"
 
 
 def lambda_min_nev(particles, method: str) -> int:
-    """Eigenvalues the SLEPc λ_min solve converges: 2d + 1, the lowest shell of a periodic box
+    """Eigenvalues the λ_min solve converges: 2d + 1, the lowest shell of a periodic box
     (2d-fold; disorder splits it into a near-degenerate cluster) and one beyond it, for a
     Davidson solve started from the box's lowest modes (the gap of the cluster's error estimate,
     ``cluster_temple_estimate``) and on a perfect periodic lattice (past the exactly degenerate

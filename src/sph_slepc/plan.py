@@ -7,11 +7,11 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
 * the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
-* for gd-gamg and gd-hypre, P_ρ, the matrix their multigrid is built from (``12 z_ρ n``, z_ρ the
+* for the Davidson methods (gd-*, davidson-*), P_ρ, the matrix their multigrid is built from (``12 z_ρ n``, z_ρ the
   pairs within ρ), held until λ_min is found;
 * the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of
   ``8 n``; about ``4 ncv`` for GD, with the products and work vectors), the multigrid hierarchy of
-  gd-gamg or gd-hypre (``AMG_FACTOR[method]`` × P_ρ; BoomerAMG's includes hypre's own copy of
+  those methods (``AMG_FACTOR[method]`` × P_ρ; BoomerAMG's includes hypre's own copy of
   it), the dense spectrum on rank 0 (``16 N²``).
 
 The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
@@ -30,12 +30,17 @@ BASE = 130e6
 TREE_BYTES = 120.0
 #: Multigrid hierarchy over the matrix (BoomerAMG's with hypre's copy of the matrix; measured from the
 #: peaks of 2-D N = 10⁶: 1.98 and 1.37 GB a rank with a 0.28 GB share; 3-D N = 216 000 needed less).
-AMG_FACTOR = {"gd-gamg": 2.5, "gd-hypre": 2.2}
+AMG_FACTOR = {"gd-gamg": 2.5, "gd-hypre": 2.2, "davidson-gamg": 2.5, "davidson-hypre": 2.2}
 #: PC applications of a preconditioned Davidson λ_min solve, all its attempts, and a V-cycle in
 #: products of its own matrix at ``MATVEC_RATE`` (measured, jittered, tol 1e-6: 2-D N = 90 000, 90
 #: for gd-gamg and 46 for gd-hypre; 2-D N = 10⁶, a BoomerAMG V-cycle on -L 0.17 s, about 5
 #: products; GAMG's 0.27 s, 5; on P_ρ about 5 of P_ρ's products: 2.2 of -L's in 2-D, 1.2 in 3-D).
-AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 5.0)}
+#: The project's Davidson applies the preconditioner once a step: 21 and 27 applications for gd-hypre's
+#: 46 and 56 (2-D N = 90 000 and 10⁶); GAMG's taken in the same proportion.
+AMG_APPLIES = {"gd-gamg": (90, 5.0), "gd-hypre": (50, 5.0), "davidson-gamg": (50, 5.0), "davidson-hypre": (30, 5.0)}
+#: Vectors of a preconditioned Davidson solve, in units of its ncv: SLEPc's GD about 4 (its basis,
+#: their products and work space), the project's 3 (basis, products, the nev ≤ ncv/2 residuals).
+BASIS_VECTORS = {"davidson-gamg": 3, "davidson-hypre": 3}
 #: Assembly rate, non-zeros a second per rank, and matrix-vector product rate (measured here).
 ASSEMBLY_RATE = 6e6
 MATVEC_RATE = 4e8
@@ -126,7 +131,8 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
                 products = applies * (1.0 + cycle * share)
                 pc_matrix = pc_share * matrix
                 # GD: P_ρ, the hierarchy over it, the basis, products and work vectors
-                transients.append(pc_matrix + AMG_FACTOR[method] * share * matrix + 4 * ncv * 8.0 * n)
+                transients.append(pc_matrix + AMG_FACTOR[method] * share * matrix
+                                  + BASIS_VECTORS.get(method, 4) * ncv * 8.0 * n)
             else:
                 products = 10.0 * math.sqrt(kappa) if name == "lambda_min" else top
                 transients.append(2 * ncv * 8.0 * n)

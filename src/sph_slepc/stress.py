@@ -544,7 +544,7 @@ def probe_no_neighbours(ctx):
 
 @_probe("graphs", "the multigrid's matrix P_ρ on hostile sets")
 def probe_truncated_multigrid(ctx):
-    """gd-hypre and gd-gamg build their multigrid from P_ρ, the pairs within ρ: on sets with
+    """The Davidson methods build their multigrid from P_ρ, the pairs within ρ: on sets with
     several components, lone particles, a near-coincident pair or few neighbours a particle it
     is used, or the run falls back to -L; either way λ_min and λ_max are -L's (dense)."""
     family, name = "graphs", probe_truncated_multigrid.probe_name
@@ -557,6 +557,11 @@ def probe_truncated_multigrid(ctx):
         ("400 uniform random points in a periodic 20² box, h/δr 1.2 (file), gd-hypre", sparse, (20.0, 20.0), 1.2,
          "gd-hypre"),
         ("the same, gd-gamg", sparse, (20.0, 20.0), 1.2, "gd-gamg"),
+        ("5×5 and 8×8 blocks and 2 lone particles (file), davidson-hypre", blocks, None, 2.0, "davidson-hypre"),
+        ("8×8 and a copy of particle 0 at 1e-6 δr (file), davidson-hypre", pair, None, 2.0, "davidson-hypre"),
+        ("400 uniform random points in a periodic 20² box, h/δr 1.2 (file), davidson-hypre", sparse, (20.0, 20.0),
+         1.2, "davidson-hypre"),
+        ("the same, davidson-gamg", sparse, (20.0, 20.0), 1.2, "davidson-gamg"),
     ]
     rows = []
     for case, x, box, h, method in sets:

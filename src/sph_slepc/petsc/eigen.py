@@ -49,6 +49,8 @@ class EigenSolve:
     converged_values: tuple = ()  # every converged eigenvalue, nearest the wanted end first
     next_value: float = float("nan")  # the loose last of the nev values (``loose_last``), unconverged
     next_relative_residual: float = float("nan")  # SLEPc's estimate of its ‖r‖/|θ|
+    matvecs: int = -1  # products with the matrix (-1: not counted by SLEPc)
+    pc_applications: int = -1  # preconditioner applications (-1: not counted by SLEPc)
 
     def as_dict(self) -> dict:
         return asdict(self)

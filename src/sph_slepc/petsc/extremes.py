@@ -4,7 +4,8 @@ cheapest where it is used, with an error estimate stored beside each value.
 * ``lanczos`` (``petsc/lanczos.py``): one unrestarted Lanczos run for every end that uses it,
   stopped on the error estimate of its Ritz values: the fewest matrix-vector products for the
   plateau at the top of a lattice's spectrum, and for both ends when κ is moderate.
-* ``krylovschur``, ``gd-hypre``, ``gd-gamg`` (``petsc/eigen.py``): SLEPc, for the ``nev`` eigenvalues nearest
+* ``krylovschur``, ``gd-hypre``, ``gd-gamg`` (``petsc/eigen.py``: SLEPc), ``davidson-hypre``,
+  ``davidson-gamg`` (``petsc/davidson.py``: the project's Davidson), for the ``nev`` eigenvalues nearest
   the end (for λ_min 2d + 1: the 2d-fold lowest shell of a periodic box, which disorder splits
   into a near-degenerate cluster that a single Ritz value cannot resolve, and one beyond it),
   stopped on the relative residual τ = sqrt(tol/(2 nev)) (the eigenvalue error of a symmetric
@@ -12,10 +13,10 @@ cheapest where it is used, with an error estimate stored beside each value.
   by ``kato_temple_estimate`` (min(‖r‖, ‖r‖²/gap), the gap to the nearest other converged
   value); if that is above ``tol``
   the solve is repeated (up to ``RETRIES`` times, from its converged vectors) with τ lowered to match,
-  and fails if it still misses.  gd-hypre and gd-gamg (generalised Davidson preconditioned by
-  BoomerAMG or GAMG, set up once for all the repeats) have iteration counts that hardly grow
-  with N: gd-hypre, the fewer and cheaper in all (docs/solvers.md), is the λ_min method for
-  large κ.
+  and fails if it still misses.  The Davidson methods (preconditioned by BoomerAMG or GAMG, set
+  up once for all the repeats) have iteration counts that hardly grow with N: davidson-hypre,
+  one V-cycle a step where SLEPc's GD applies two, and fewer steps (docs/solvers.md §3), is the
+  λ_min method for large κ.
 
 A command-line ``-eps_type`` (plain, or prefixed ``-lambda_min_``/``-lambda_max_``) hands an
 end to SLEPc whatever the case file says; every other ``-eps_*``/``-st_*``/... option reaches
@@ -31,8 +32,10 @@ import numpy as np
 from petsc4py import PETSc
 
 from ..error_bounds import cluster_temple_estimate, kato_temple_estimate, residual_scale_for
-from ..methods import DAVIDSON, SLEPC_OPTIONS
-from .eigen import NotConvergedError, merged_options, solve_extreme
+from ..memory import release_freed_memory
+from ..methods import DAVIDSON, OWN_DAVIDSON, SLEPC_COUNTERPART, SLEPC_OPTIONS
+from .davidson import MAX_IT, davidson_smallest
+from .eigen import NotConvergedError, merged_options, options_in_database, solve_extreme
 from .lanczos import LanczosError, lanczos_extremes
 
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
@@ -80,6 +83,7 @@ class Extreme:
     attempts: int = 1  # SLEPc solves run until the error estimate met tol (the first and its repeats)
     pc_matrix_radius: float = math.nan  # ρ of P_ρ, the preconditioner's matrix (nan: the operator itself)
     pc_matrix_nnz: int = -1  # its non-zeros (-1: the operator itself)
+    pc_applications: int = -1  # preconditioner applications, all attempts (-1: not counted by SLEPc)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -94,7 +98,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                    nev: dict | None = None, log=None, initial: dict | None = None,
                    preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = ()):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
-    ``krylovschur``, ``gd-gamg`` or ``gd-hypre``) and {name: unit eigenvector} when ``vectors``.  Raises
+    ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
     NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached.
     ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors;
     ``preconditioner_mat`` (a matrix like ``mat``: P_ρ of ``laplacian.assemble_rows``; consumed,
@@ -117,8 +121,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         for extreme in out.values():
             extreme.seconds = time.perf_counter() - t0
         return out, vecs
-    methods = {name: ("krylovschur" if m == "lanczos" and _user_picks_slepc(name, user) else m)
-               for name, m in methods.items()}
+    methods = {name: (("krylovschur" if m == "lanczos" else SLEPC_COUNTERPART.get(m, m))
+                      if _user_picks_slepc(name, user) else m) for name, m in methods.items()}
     out, vecs = {}, {}
     lanczos_ends = tuple(WHICH[name] for name in ("lambda_min", "lambda_max") if methods[name] == "lanczos")
     if lanczos_ends:
@@ -243,11 +247,11 @@ def _residual(mat, x, value) -> float:
 
 
 def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True):
-    """One SLEPc solve to the relative error ``tol``: the ``nev`` eigenvalues nearest the end
-    (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
+    """One solve (SLEPc's, or the project's Davidson) to the relative error ``tol``: the ``nev``
+    eigenvalues nearest the end (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
     disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
     ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
-    preconditioner (gd-gamg, gd-hypre), built from ``pmat`` if given, is set up once for all the
+    preconditioner (gd-*, davidson-*), built from ``pmat`` if given, is set up once for all the
     repeats.  Without ``trust_gap`` the estimate is the residual ‖r‖ itself and the residual
     tolerance starts at ``tol``."""
     # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
@@ -265,22 +269,59 @@ def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, init
                     f"-{key} {user[key]}: a relative residual below 4 ε = {4 * np.finfo(float).eps:.1e} cannot be "
                     "reached in double precision (solve.tol names the eigenvalue error wanted instead)")
             break
-    options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
-    options["ncv"] = ncv
     deflation = null_space if name == "lambda_min" else []
     ksp = PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
     try:
+        if method in OWN_DAVIDSON:
+            own = _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat)
+            options, nev = {}, own["nev"]
+        else:
+            own = None
+            options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
+            options["ncv"] = ncv
         return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
-                                       list(initial), pmat, trust_gap)
+                                       list(initial), pmat, trust_gap, own)
     finally:
         ksp.destroy()
 
 
+def _option(user: dict, name: str, key: str, kind, default):
+    """The prefixed or plain command-line option ``key`` (``-lambda_min_eps_nev``, ``-eps_nev``) as
+    ``kind``, else ``default``; SolverOptionError if it is not one."""
+    for full in (f"{name}_{key}", key):
+        if full in user:
+            try:
+                value = kind(user[full])
+            except ValueError:
+                raise SolverOptionError(f"-{full} {user[full]}: not a{'n integer' if kind is int else ' number'}") from None
+            if value <= 0:
+                raise SolverOptionError(f"-{full} {user[full]}: must be positive")
+            return value
+    return default
+
+
+def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat) -> dict:
+    """The basis sizes and step limit of ``petsc/davidson.py``'s solve (the case's, or the command
+    line's ``-eps_nev``, ``-eps_ncv``, ``-eps_max_it``), and its preconditioner: ``ksp`` with the
+    prefix ``{name}_st_`` (as a SLEPc solve's), the method's options below the user's, built from
+    ``pmat`` (else ``mat``) and set up before the basis is allocated (its transients given back)."""
+    settings = {"nev": _option(user, name, "eps_nev", int, nev), "ncv": _option(user, name, "eps_ncv", int, ncv),
+                "max_it": _option(user, name, "eps_max_it", int, MAX_IT)}
+    ksp.setOptionsPrefix(f"{name}_st_")
+    with options_in_database(merged_options(f"{name}_", OWN_DAVIDSON[method], user)):
+        ksp.setFromOptions()
+    ksp.setOperators(mat, mat if pmat is None else pmat)
+    ksp.setUp()
+    release_freed_memory()
+    return settings
+
+
 def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial,
-                            pmat=None, trust_gap=True):
+                            pmat=None, trust_gap=True, own=None):
     """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
-    hierarchy is built by the first attempt only)."""
+    hierarchy is built by the first attempt only); by ``petsc/davidson.py`` with the settings
+    ``own`` if given, else by SLEPc with ``options``."""
     # The cluster's estimate (and the loose last value) only where the search space holds the
     # whole split shell from the start: a Davidson λ_min solve started from the box's lowest
     # modes.  A Krylov method starts from one vector: Krylov–Schur for λ_min of a jittered 2-D
@@ -288,16 +329,26 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     # cluster's estimate, trusting that nothing was missed, said 1.6e-7 of an error of 6.2e-7;
     # at the top it converged four of a Taylor–Green snapshot's cluster and missed the largest.
     eps_type = merged_options(f"{name}_", options, user).get(f"{name}_eps_type")
-    whole_shell = name == "lambda_min" and bool(initial) and eps_type in DAVIDSON
+    whole_shell = name == "lambda_min" and bool(initial) and (own is not None or eps_type in DAVIDSON)
     user_tol = f"{name}_eps_tol" in user or "eps_tol" in user
+    if own is not None and user_tol:
+        residual_tol = _option(user, name, "eps_tol", float, residual_tol)
     x, others = None, []
+    matvecs = applications = 0
     for attempt in range(RETRIES + 1):
         start, others = ([x] + others if x is not None else initial), []
-        solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
-                                 case_options={**options, "nev": nev}, user_options=user,
-                                 return_vector=True, initial=start, space=others, ksp=ksp, preconditioner_mat=pmat,
-                                 loose_last=LOOSE_LAST if whole_shell else None,
-                                 error_wanted=None if user_tol or not trust_gap else tol)
+        stops = {"loose_last": LOOSE_LAST if whole_shell else None,
+                 "error_wanted": None if user_tol or not trust_gap else tol}
+        if own is not None:
+            solve, x = davidson_smallest(mat, ksp, own["nev"], residual_tol, deflation, start, ncv=own["ncv"],
+                                         max_it=own["max_it"], space=others, name=name, **stops)
+            matvecs += solve.matvecs + 1 + len(others)  # and the Rayleigh–Ritz below
+            applications += solve.pc_applications
+        else:
+            solve, x = solve_extreme(mat, name, WHICH[name], residual_tol, deflation,
+                                     case_options={**options, "nev": nev}, user_options=user,
+                                     return_vector=True, initial=start, space=others, ksp=ksp,
+                                     preconditioner_mat=pmat, **stops)
         for y in start:
             y.destroy()
         # the converged vectors' own Rayleigh–Ritz: the value, its vector and every residual
@@ -342,7 +393,8 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     extreme = Extreme(
         name=name, value=value, method=solve.method, which=solve.which, tol=tol,
         error_estimate=float(estimate), relative_error_estimate=float(relative),
-        limited_by_rounding=bool(floor > tol * abs(value)), iterations=solve.iterations, matvecs=-1,
+        limited_by_rounding=bool(floor > tol * abs(value)), iterations=solve.iterations,
+        matvecs=matvecs if own is not None else -1, pc_applications=applications if own is not None else -1,
         max_it=solve.max_it,
         converged_reason="LIMITED_BY_ROUNDING" if floor > tol * abs(value) else solve.converged_reason, n_converged=solve.n_converged,
         residual_norm=rho, relative_residual=rho / abs(value) if value else math.inf, residual_tol=solve.tol,
