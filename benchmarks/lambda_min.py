@@ -3,7 +3,7 @@ rounds alternating the methods (baseline, new, baseline, new, ...) so that the l
 machine falls on all of them alike; medians over the rounds and ratios against the first method.
 
     ./run.sh python benchmarks/lambda_min.py --dim 2 --n 300,1000 --jitter 0.2 --tol 1e-6 --rounds 2
-    ./run.sh python benchmarks/lambda_min.py --dim 2 --n 300 --tol 1e-8 --methods gd-gamg,gd-hypre,krylovschur
+    ./run.sh python benchmarks/lambda_min.py --dim 2 --n 300 --tol 1e-8 --methods davidson-hypre,gd-hypre,krylovschur
     ./run.sh python benchmarks/lambda_min.py --dim 3 --n 60 --jitter 0.2 --tol 1e-6
     ./run.sh python benchmarks/lambda_min.py --dim 2 --n 300 --variant hmis gd-hypre \\
         "-lambda_min_st_pc_hypre_boomeramg_coarsen_type HMIS -lambda_min_st_pc_hypre_boomeramg_interp_type ext+i"
@@ -196,7 +196,7 @@ def main():
     ap.add_argument("--n", default="300", help="comma-separated cells per direction")
     ap.add_argument("--jitter", type=float, default=0.2)
     ap.add_argument("--tol", type=float, default=1e-6, help="solve.tol (the relative error wanted)")
-    ap.add_argument("--methods", default="gd-gamg,gd-hypre,krylovschur",
+    ap.add_argument("--methods", default="krylovschur,davidson-hypre,gd-hypre",
                     help="solve.lambda_min_method values, comma-separated; the first is the baseline of the ratios")
     ap.add_argument("--variant", nargs=3, action="append", metavar=("LABEL", "METHOD", "OPTIONS"),
                     help="a method with PETSc options (one quoted string), after --methods")
