@@ -154,6 +154,28 @@ def test_non_convergence_fails_and_keeps_the_earlier_results(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["case.yaml", "r.h5", "r.md"]  # the first run's, no temporaries
 
 
+def test_the_projects_davidson_takes_the_eps_options_and_fails_loudly(tmp_path):
+    """davidson-hypre reads ``-lambda_min_eps_nev``/``_ncv``/``_max_it`` itself: a value that is
+    no number is one line and exit 2, too few steps DIVERGED_ITS and exit 1, no results either way."""
+    data = {**GOOD, "particles": {**GOOD["particles"], "n": 30, "jitter": 0.2},
+            "solve": {"tol": 1e-8, "lambda_min_method": "davidson-hypre"}}
+    case = case_file(tmp_path, data)
+    done = sph([str(case), "--output", "r.h5", "-lambda_min_eps_nev", "five"], tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "-lambda_min_eps_nev five" in done.stderr, done.stderr
+    done = sph([str(case), "--output", "r.h5", "-lambda_min_eps_max_it", "1"], tmp_path)
+    assert done.returncode == 1
+    assert "DIVERGED_ITS" in done.stderr and "davidson" in done.stderr and "Traceback" not in done.stderr
+    assert not (tmp_path / "r.h5").exists()
+    done = sph([str(case), "--output", "r.h5", "-lambda_min_eps_nev", "7", "-lambda_min_eps_ncv", "20"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    import h5py
+
+    with h5py.File(tmp_path / "r.h5") as f:
+        attrs = f["solver/lambda_min"].attrs
+        assert attrs["method"] == "davidson/hypre" and attrs["ncv"] == 20 and attrs["n_converged"] >= 6
+
+
 def test_dry_run_prints_the_plan_and_computes_nothing(tmp_path):
     case = case_file(tmp_path, GOOD)
     done = sph([str(case), "--output", "r.h5", "--dry-run"], tmp_path)

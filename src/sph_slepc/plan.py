@@ -7,12 +7,12 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * ``BASE`` for the interpreter, NumPy, SciPy, MPI and PETSc;
 * the matrix, ``12 z n`` (4-byte column, 8-byte value), which the assembly writes once;
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
-* for the Davidson methods (gd-*, davidson-*), P_ρ, the matrix their multigrid is built from (``12 z_ρ n``, z_ρ the
-  pairs within ρ), held until λ_min is found;
-* the largest of the transients that come after it: the SLEPc basis (``2 ncv`` vectors of
-  ``8 n``; about ``4 ncv`` for GD, with the products and work vectors), the multigrid hierarchy of
-  those methods (``AMG_FACTOR[method]`` × P_ρ; BoomerAMG's includes hypre's own copy of
-  it), the dense spectrum on rank 0 (``16 N²``).
+* for the Davidson methods (gd-*, davidson-*), P_ρ, the matrix their multigrid is built from
+  (``12 z_ρ n``, z_ρ the pairs within ρ), held until λ_min is found;
+* the largest of the transients that come after it: the eigensolver's basis (``2 ncv`` vectors
+  of ``8 n``; about ``4 ncv`` for SLEPc's GD, with the products and work vectors, ``3 ncv`` for
+  the project's Davidson), the multigrid hierarchy of those methods (``AMG_FACTOR[method]`` ×
+  P_ρ; BoomerAMG's includes hypre's own copy of it), the dense spectrum on rank 0 (``16 N²``).
 
 The coefficients were measured on this project's benchmarks (README, "Scale"); the estimate is
 meant to be within a factor 1.5, to refuse runs that cannot fit instead of being killed.

@@ -97,7 +97,8 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
             append(fill)
             fill.destroy()
         if k == 0:
-            raise NotConvergedError(f"{name}: no start vector is left once the {len(deflation)} null vectors are removed")
+            raise NotConvergedError(f"{name}: no start vector is left once the {len(deflation)} null "
+                                    "vectors are removed")
         tol = residual_tol
         iterations, reason, previous = 0, None, None
         while True:

@@ -98,9 +98,10 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                    nev: dict | None = None, log=None, initial: dict | None = None,
                    preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = ()):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
-    ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and {name: unit eigenvector} when ``vectors``.  Raises
-    NotConvergedError (SLEPc's reason, or the Lanczos run's) when the accuracy is not reached.
-    ``initial`` ({name: [Vec]}, consumed) starts a SLEPc solve from those vectors;
+    ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and
+    {name: unit eigenvector} when ``vectors``.  Raises NotConvergedError (SLEPc's reason, or
+    the Lanczos run's or the Davidson's) when the accuracy is not reached.  ``initial``
+    ({name: [Vec]}, consumed) starts a SLEPc or Davidson solve from those vectors;
     ``preconditioner_mat`` (a matrix like ``mat``: P_ρ of ``laplacian.assemble_rows``; consumed,
     destroyed once λ_min is found) is what the λ_min solve's preconditioner is built from,
     instead of ``mat``.  The SLEPc ends named in ``residual_bound`` are certified by the residual
@@ -156,7 +157,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
-        out[name], vector = _slepc_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
+        out[name], vector = _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
                                            log or (lambda message: None), initial.pop(name, []),
                                            preconditioner_mat if name == "lambda_min" else None,
                                            trust_gap=name not in residual_bound)
@@ -246,11 +247,11 @@ def _residual(mat, x, value) -> float:
     return float(norm)
 
 
-def _slepc_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True):
+def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True):
     """One solve (SLEPc's, or the project's Davidson) to the relative error ``tol``: the ``nev``
-    eigenvalues nearest the end (enough to hold the near-degenerate cluster that a lattice's lowest shell becomes under
-    disorder), residual tolerance sqrt(tol/(2 nev)), the error estimate of
-    ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
+    eigenvalues nearest the end (enough to hold the near-degenerate cluster that a lattice's
+    lowest shell becomes under disorder), residual tolerance sqrt(tol/(2 nev)), the error
+    estimate of ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
     preconditioner (gd-*, davidson-*), built from ``pmat`` if given, is set up once for all the
     repeats.  Without ``trust_gap`` the estimate is the residual ‖r‖ itself and the residual
     tolerance starts at ``tol``."""
@@ -293,7 +294,8 @@ def _option(user: dict, name: str, key: str, kind, default):
             try:
                 value = kind(user[full])
             except ValueError:
-                raise SolverOptionError(f"-{full} {user[full]}: not a{'n integer' if kind is int else ' number'}") from None
+                what = "an integer" if kind is int else "a number"
+                raise SolverOptionError(f"-{full} {user[full]}: not {what}") from None
             if value <= 0:
                 raise SolverOptionError(f"-{full} {user[full]}: must be positive")
             return value
@@ -318,7 +320,7 @@ def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat) -> dict
 
 def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial,
                             pmat=None, trust_gap=True, own=None):
-    """The attempts of ``_slepc_extreme``, the first started from ``initial`` (consumed), each
+    """The attempts of ``_certified_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
     hierarchy is built by the first attempt only); by ``petsc/davidson.py`` with the settings
     ``own`` if given, else by SLEPc with ``options``."""
