@@ -67,8 +67,8 @@ class Extreme:
     error_estimate: float
     relative_error_estimate: float
     limited_by_rounding: bool
-    iterations: int  # Lanczos steps, or SLEPc's outer iterations
-    matvecs: int  # matrix-vector products (-1: not counted by SLEPc)
+    iterations: int  # Lanczos steps, SLEPc's outer iterations or the project's Davidson's steps (the last attempt's)
+    matvecs: int  # matrix-vector products, all attempts (-1: not counted by SLEPc)
     max_it: int
     converged_reason: str
     n_converged: int
@@ -80,7 +80,7 @@ class Extreme:
     deflation_dim: int
     matrix_size: int
     seconds: float = math.nan  # this rank's wall time of the solve (a Lanczos run for both ends: all of it)
-    attempts: int = 1  # SLEPc solves run until the error estimate met tol (the first and its repeats)
+    attempts: int = 1  # solves run until the error estimate met tol (the first and its repeats)
     pc_matrix_radius: float = math.nan  # ρ of P_ρ, the preconditioner's matrix (nan: the operator itself)
     pc_matrix_nnz: int = -1  # its non-zeros (-1: the operator itself)
     pc_applications: int = -1  # preconditioner applications, all attempts (-1: not counted by SLEPc)
