@@ -212,20 +212,19 @@ def test_preconditioned_davidson_gives_the_same_lambda_min(write_case, comm, par
     assert abs(res.lambda_min / dense[1] - 1) <= max(s["relative_error_estimate"], 1e-14)
 
 
-@pytest.mark.parametrize("method,module", [("gd-hypre", "eigen"), ("davidson-hypre", "davidson")])
-def test_davidson_stops_once_the_cluster_estimate_meets_tol(write_case, comm, monkeypatch, method, module):
+@pytest.mark.parametrize("method", ["gd-hypre", "davidson-hypre"])
+def test_davidson_stops_once_the_cluster_estimate_meets_tol(write_case, comm, monkeypatch, method):
     """The λ_min Davidson solve stops as soon as the cluster's Temple estimate from the residuals
     (SLEPc's estimates, or the project's Davidson's own) is below half of tol (``ESTIMATE_MARGIN``),
     before the last value, only the gap, reaches ``LOOSE_LAST``: fewer iterations (gd-hypre,
     measured 28 against 30 at 80², 33 against 37 at 500²), the same value within both estimates,
     certified in one attempt (the estimate's honesty against dense eigensolves: test_hypre.py)."""
-    import importlib
+    from sph_slepc.petsc import eigen
 
     data = lattice_case(2, 80, jitter=0.2, seed=4)
     data["solve"] = {"tol": 1e-6, "lambda_min_method": method}
     _, res = run(write_case, data, comm)
-    # the loose last value's rule alone
-    monkeypatch.setattr(importlib.import_module(f"sph_slepc.petsc.{module}"), "ESTIMATE_MARGIN", 0.0)
+    monkeypatch.setattr(eigen, "ESTIMATE_MARGIN", 0.0)  # the loose last value's rule alone (both solvers)
     _, loose = run(write_case, data, comm)
     s, t = res.solves["lambda_min"], loose.solves["lambda_min"]
     assert s["attempts"] == t["attempts"] == 1

@@ -20,17 +20,15 @@ SLEPC_OPTIONS = {
                  "st_pc_hypre_boomeramg_no_CF": "true"},
 }
 #: λ_min methods by the project's own preconditioned Davidson (``petsc/davidson.py``: K⁻¹ r once a
-#: step, no Olsen projector), with the options of their preconditioner: the multigrids of gd-hypre
-#: and gd-gamg, under the same prefix (``-lambda_min_st_pc_*``), as a ``preonly`` solve.
-OWN_DAVIDSON = {
-    "davidson-hypre": {"st_ksp_type": "preonly",
-                       **{k: v for k, v in SLEPC_OPTIONS["gd-hypre"].items() if k.startswith("st_")}},
-    "davidson-gamg": {"st_ksp_type": "preonly",
-                      **{k: v for k, v in SLEPC_OPTIONS["gd-gamg"].items() if k.startswith("st_")}},
-}
-#: The SLEPc method that a command-line ``-eps_type`` turns an own Davidson method into (the same
-#: preconditioner, SLEPc's solver).
+#: step, no Olsen projector) and their SLEPc counterpart, the same preconditioner in SLEPc's GD,
+#: which a command-line ``-eps_type`` turns them into.
 SLEPC_COUNTERPART = {"davidson-hypre": "gd-hypre", "davidson-gamg": "gd-gamg"}
+#: The options of their preconditioner: the counterpart's multigrid, under the same prefix
+#: (``-lambda_min_st_pc_*``), as a ``preonly`` solve.
+OWN_DAVIDSON = {
+    own: {"st_ksp_type": "preonly", **{k: v for k, v in SLEPC_OPTIONS[slepc].items() if k.startswith("st_")}}
+    for own, slepc in SLEPC_COUNTERPART.items()
+}
 #: SLEPc solvers that search the whole starting space (not only its first vector).
 DAVIDSON = ("gd", "jd", "lobpcg")
 #: λ_min methods with a preconditioner (built from ``solve_extremes``' ``preconditioner_mat``).

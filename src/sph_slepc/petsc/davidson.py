@@ -11,14 +11,10 @@ import numpy as np
 from petsc4py import PETSc
 from slepc4py import SLEPc
 
-from ..error_bounds import cluster_temple_estimate, nearest_gap, residual_meeting
-from .eigen import EigenSolve, NotConvergedError
+from .eigen import EigenSolve, NotConvergedError, cluster_estimate_met, gap_following_tolerance
 
 #: Steps before a solve without the wanted pairs is an error (``-lambda_min_eps_max_it``).
 MAX_IT = 1000
-#: The share of the error wanted that the cluster's estimate must reach before a solve stops on it
-#: (as ``eigen.ESTIMATE_MARGIN``; the caller certifies the result with its own Rayleigh–Ritz).
-ESTIMATE_MARGIN = 0.5
 
 
 def _dense(array: np.ndarray) -> PETSc.Mat:
@@ -44,7 +40,8 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
     ``ksp`` applies the preconditioner (set up by the first solve, reused by the others); the
     basis holds at most ``ncv`` vectors.  ``loose_last`` and ``error_wanted`` stop as
     ``eigen.solve_extreme``'s do (the last of the nev values is only the gap of the first's
-    estimate; with ``error_wanted`` alone the residual tolerance follows the nearest gap).  The
+    estimate; with ``error_wanted`` alone the residual tolerance follows the nearest gap; the
+    rules themselves are ``eigen.cluster_estimate_met`` and ``eigen.gap_following_tolerance``).  The
     other converged Ritz vectors are appended to ``space`` if given.  Raises NotConvergedError
     after ``max_it`` steps."""
     comm = mat.getComm()
@@ -116,20 +113,16 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
             rho = np.sqrt(np.maximum(gram.getDenseArray().diagonal(), 0.0))
             gram.destroy()
             relative = rho / np.maximum(np.abs(theta[:m]), np.finfo(float).tiny)
-            if error_wanted is not None and loose_last is None and k > 1 and theta[0] != 0.0:
-                needed = residual_meeting(error_wanted * abs(theta[0]), nearest_gap(theta)) / abs(theta[0])
-                tol = max(min(tol, needed), 1e-15)
+            if error_wanted is not None and loose_last is None:
+                tol = gap_following_tolerance(theta, error_wanted, tol)
             unconverged = np.flatnonzero(relative > tol)
             n_converged = int(unconverged[0]) if len(unconverged) else m
             if n_converged >= nev:
                 reason = "CONVERGED_TOL"
                 break
             if loose_last is not None and nev >= 2 and n_converged >= nev - 1 and m == nev:
-                met = relative[nev - 1] <= loose_last
-                if not met and error_wanted is not None:
-                    estimate, _ = cluster_temple_estimate(theta[:nev], rho[:nev])
-                    met = estimate <= ESTIMATE_MARGIN * error_wanted * abs(theta[0])
-                if met:
+                if relative[nev - 1] <= loose_last or (
+                        error_wanted is not None and cluster_estimate_met(theta[:nev], rho[:nev], error_wanted)):
                     reason = "CONVERGED_USER"
                     break
             if iterations >= max_it:

@@ -220,9 +220,30 @@ def solve_extreme(
         eps.destroy()
 
 
-#: The share of the error wanted that the monitor's estimate must reach before a solve stops on
-#: it (its residuals are SLEPc's estimates; the Ritz pairs' own are what certifies).
+#: The share of the error wanted that the running estimate must reach before a solve stops on
+#: it (SLEPc's residual estimates, or the project's Davidson's residuals of the current Ritz
+#: pairs; the caller's own Rayleigh–Ritz is what certifies).
 ESTIMATE_MARGIN = 0.5
+
+
+def cluster_estimate_met(theta, rho, error_wanted: float) -> bool:
+    """Whether the cluster's Temple estimate (``cluster_temple_estimate``) of ``theta[0]``, the
+    extreme of the Ritz values ``theta`` (nearest the end first; −θ for the top) with residual
+    norms ``rho``, is within ``ESTIMATE_MARGIN · error_wanted`` of it (relative)."""
+    estimate, _ = cluster_temple_estimate(theta, rho)
+    return estimate <= ESTIMATE_MARGIN * error_wanted * abs(theta[0])
+
+
+def gap_following_tolerance(theta, error_wanted: float, tol: float) -> float:
+    """The relative residual tolerance ``tol`` lowered, if need be, to the residual at which the
+    nearest-gap estimate min(‖r‖, ‖r‖²/gap) of ``theta[0]`` meets ``error_wanted``: at most
+    max(error_wanted, sqrt(error_wanted · gap/|θ_1|)), the gap to the nearest other Ritz value;
+    ``tol`` unchanged when there is no gap or θ_1 = 0, and never below 1e-15."""
+    gap = nearest_gap(theta)
+    if not np.isfinite(gap) or theta[0] == 0.0:
+        return tol
+    needed = residual_meeting(error_wanted * abs(theta[0]), gap) / abs(theta[0])
+    return max(float(needed), 1e-15) if needed < tol else tol
 
 
 def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict, which: str = "smallest",
@@ -243,10 +264,7 @@ def _stop_at_a_loose_last_value(eps, nev: int, loose: float, latest: dict, which
     def estimate_met(values, errors) -> bool:
         theta = np.asarray(values[:nev], dtype=float)
         rho = np.asarray(errors[:nev], dtype=float) * np.abs(theta)
-        if which != "smallest":
-            theta = -theta
-        estimate, _ = cluster_temple_estimate(theta, rho)
-        return estimate <= ESTIMATE_MARGIN * error_wanted * abs(theta[0])
+        return cluster_estimate_met(theta if which == "smallest" else -theta, rho, error_wanted)
 
     def stopping(eps, its, max_it, nconv, wanted):
         if nconv >= wanted:
@@ -272,14 +290,10 @@ def _residual_tol_follows_the_gap(eps, error_wanted: float) -> None:
     Converged values are not locked, so a value that converged at a looser tolerance is refined
     further."""
     def monitor(eps, its, nconv, values, errors):
-        theta = [complex(v).real for v in values]
-        gap = nearest_gap(theta)
-        if not np.isfinite(gap) or theta[0] == 0.0:
-            return
-        needed = residual_meeting(error_wanted * abs(theta[0]), gap) / abs(theta[0])
         tol, max_it = eps.getTolerances()
-        if needed < tol:
-            eps.setTolerances(tol=max(float(needed), 1e-15), max_it=max_it)
+        lowered = gap_following_tolerance([complex(v).real for v in values], error_wanted, tol)
+        if lowered < tol:
+            eps.setTolerances(tol=lowered, max_it=max_it)
 
     if eps.getType() == SLEPc.EPS.Type.KRYLOVSCHUR:
         eps.setKrylovSchurLocking(False)

@@ -303,12 +303,14 @@ def _option(user: dict, name: str, key: str, kind, default):
 
 
 def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat) -> dict:
-    """The basis sizes and step limit of ``petsc/davidson.py``'s solve (the case's, or the command
-    line's ``-eps_nev``, ``-eps_ncv``, ``-eps_max_it``), and its preconditioner: ``ksp`` with the
+    """The basis sizes, step limit and residual tolerance of ``petsc/davidson.py``'s solve (the
+    case's, or the command line's ``-eps_nev``, ``-eps_ncv``, ``-eps_max_it``, ``-eps_tol``; None:
+    the tolerance the caller derives from ``tol``), and its preconditioner: ``ksp`` with the
     prefix ``{name}_st_`` (as a SLEPc solve's), the method's options below the user's, built from
     ``pmat`` (else ``mat``) and set up before the basis is allocated (its transients given back)."""
     settings = {"nev": _option(user, name, "eps_nev", int, nev), "ncv": _option(user, name, "eps_ncv", int, ncv),
-                "max_it": _option(user, name, "eps_max_it", int, MAX_IT)}
+                "max_it": _option(user, name, "eps_max_it", int, MAX_IT),
+                "residual_tol": _option(user, name, "eps_tol", float, None)}
     ksp.setOptionsPrefix(f"{name}_st_")
     with options_in_database(merged_options(f"{name}_", OWN_DAVIDSON[method], user)):
         ksp.setFromOptions()
@@ -333,8 +335,8 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     eps_type = merged_options(f"{name}_", options, user).get(f"{name}_eps_type")
     whole_shell = name == "lambda_min" and bool(initial) and (own is not None or eps_type in DAVIDSON)
     user_tol = f"{name}_eps_tol" in user or "eps_tol" in user
-    if own is not None and user_tol:
-        residual_tol = _option(user, name, "eps_tol", float, residual_tol)
+    if own is not None and own["residual_tol"] is not None:
+        residual_tol = own["residual_tol"]
     x, others = None, []
     matvecs = applications = 0
     for attempt in range(RETRIES + 1):
