@@ -13,13 +13,14 @@ PACKAGE = os.path.join(SRC, "sph_slepc")
 
 #: The stages from the bottom up: a module may import its own stage and those before it.
 LAYERS = ["arguments", "runtime", "kernels", "particles", "operator", "theory", "solve", "output", "config",
-          "pipeline", "studies", "cli", "__main__"]
+          "pipeline", "api", "studies", "cli", "__main__"]
 #: Leaves any stage may use.
 ANYWHERE = {"sph_slepc", "arguments", "runtime"}
 #: Modules that must import without petsc4py, slepc4py or mpi4py.
 WITHOUT_PETSC = ["kernels", "particles", "operator", "theory", "theory.command", "solve.methods", "solve.plan",
                  "solve.preconditioners", "solve.memory", "solve.progress", "config", "output", "output.results",
-                 "output.plots", "output.report", "output.paraview", "output.compare", "arguments", "runtime"]
+                 "output.plots", "output.report", "output.paraview", "output.compare", "arguments", "runtime",
+                 "api", "api.sets"]
 SOLVER_STACK = ("petsc4py", "slepc4py", "mpi4py")
 
 
@@ -138,8 +139,9 @@ def test_every_package_says_what_it_holds_and_may_import():
 
 
 def test_petsc_is_imported_only_where_the_rules_allow(graph):
-    """petsc4py, slepc4py, mpi4py appear in the source of solve/petsc, pipeline, studies and cli alone."""
-    allowed = ("sph_slepc.solve.petsc", "sph_slepc.pipeline", "sph_slepc.studies", "sph_slepc.cli")
+    """petsc4py, slepc4py, mpi4py appear in the source of solve/petsc, pipeline, api.runs (when a run
+    starts), studies and cli alone."""
+    allowed = ("sph_slepc.solve.petsc", "sph_slepc.pipeline", "sph_slepc.api.runs", "sph_slepc.studies", "sph_slepc.cli")
     offenders = []
     for module, path in _modules().items():
         if module.startswith(allowed):

@@ -40,6 +40,7 @@ from .particles import (
     ShiftedParticles,
     TaylorGreenParticles,
 )
+from .particles.arrays import ARRAYS_PATH, ArrayParticles
 
 SPECTRUM_MODES = ("none", "full", "density")
 CONSTANT_MODES = ("deflate", "pin")
@@ -557,7 +558,18 @@ def load_case(path: str, output_override: str | None = None) -> Case:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise CaseError(f"{path}: not valid YAML{where}") from None
-    top = _section(path, "", raw if raw is not None else {}, SCHEMA[""])
+    return case_from_mapping(raw if raw is not None else {}, path, text, output_override)
+
+
+def case_from_mapping(raw: dict, path: str = "<python>", text: str | None = None,
+                      output_override: str | None = None, arrays=None) -> Case:
+    """The ``Case`` of a case file's contents ``raw`` (the YAML as a dict), validated as
+    ``load_case`` validates a file (``path`` names it in the messages; ``text``, the case as
+    written, defaults to ``raw`` as YAML).  ``arrays`` (``particles.arrays.raw_from_arrays``)
+    stands for the file of a ``kind: file`` set given as NumPy arrays (the Python API)."""
+    if text is None:
+        text = yaml.safe_dump(raw, sort_keys=False)
+    top = _section(path, "", raw, SCHEMA[""])
     particles_raw = top["particles"]
     kind = _section(path, "particles", {"kind": particles_raw.get("kind")}, SCHEMA["particles"])["kind"]
     p = _section(path, "particles", particles_raw, SCHEMA[f"particles/{kind}"])
@@ -589,12 +601,13 @@ def load_case(path: str, output_override: str | None = None) -> Case:
         if p["axes"] != "auto" and len(p["axes"]) != p["dim"]:
             raise CaseError(f"{path}: particles.axes: needs {p['dim']} names of x, y, z, one per dimension (dim: "
                             f"{p['dim']}), or auto (got [{', '.join(p['axes'])}])")
-        particles = FileParticles(
-            file_path, p["dim"], p["spacing"], p["box"], volume_source=p["volumes"], array=p["array"],
-            file_format=p["format"], outside=p["outside_box"], walls=_file_walls(path, p, particles_raw),
-            axes=p["axes"],
-        )
-        if not os.path.isfile(file_path):
+        given = dict(volume_source=p["volumes"], array=p["array"], file_format=p["format"], outside=p["outside_box"],
+                     walls=_file_walls(path, p, particles_raw), axes=p["axes"])
+        if arrays is not None:
+            particles = ArrayParticles(ARRAYS_PATH, p["dim"], p["spacing"], p["box"], **given, raw=arrays)
+        else:
+            particles = FileParticles(file_path, p["dim"], p["spacing"], p["box"], **given)
+        if arrays is None and not os.path.isfile(file_path):
             raise CaseError(f"{path}: particles.path: no such file {file_path}")
         if particles.walls is not None and particles.walls.model == "unknowns":
             particles = FluidAndWalls(particles)  # the file's wall particles, read by check_particles

@@ -712,9 +712,13 @@ class FileParticles(PointSet):
     walls: object = None
     axes: str | tuple = "auto"
 
+    def _raw(self) -> RawParticles:
+        """What the file holds (``read_raw``); ``arrays.ArrayParticles`` gives its arrays instead."""
+        return read_raw(self.path, self.file_format, self.array)
+
     @cached_property
     def _read(self):
-        raw = read_raw(self.path, self.file_format, self.array)
+        raw = self._raw()
         wall = None
         if self.walls is not None and self.walls.source:
             raw, wall_raw, wall_path = self.walls.split(self.path, self.file_format, raw)
