@@ -264,8 +264,14 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
         if inside is not None:
             diagonal_inside = np.bincount(i, weights=np.where(inside, g * vb, 0.0), minlength=n)
         value = -np.sqrt(own_v[i] * vb) * g
-    key = i * tree.n_sources + tree.column_rank[j]
-    order = stable_argsort(key, n * tree.n_sources)
+    # sort by (row, column): the key spans the block's own columns only (a compact block's
+    # neighbours are a narrow band of ranks), so it stays below 2³² and takes two radix passes
+    # whatever N (the sources' whole range took three from about 3 · 10⁶ sources a rank)
+    column = tree.column_rank[j]
+    lowest = int(column.min()) if len(column) else 0
+    span = int(column.max()) - lowest + 1 if len(column) else 1
+    key = i * span + (column - lowest)
+    order = stable_argsort(key, n * span)
     row, col, value = np.repeat(np.arange(n), np.bincount(i, minlength=n)), col[order], value[order]
     value_inside = None  # P_ρ's values where images of one neighbour lie on both sides of ρ
     if inside is not None:
