@@ -61,7 +61,10 @@ def run_one(args) -> None:
     import _util
     from sph_slepc.pipeline import run_case
 
+    from petsc4py import PETSc
+
     comm = MPI.COMM_WORLD
+    PETSc.Log.begin()  # per-stage messages and reductions (the pipeline's stages are PETSc log stages)
     base_mb = comm.allreduce(peak_rss_mb(), op=MPI.MAX)
     case = _util.make_case(args.dim, args.n, args.jitter, args.tol, args.kernel, args.h_over_dr,
                            name=f"scaling-d{args.dim}-n{args.n}")
@@ -74,6 +77,7 @@ def run_one(args) -> None:
         for key, value in res.timings.items():
             stages.setdefault(key, []).append(value)
     peaks = comm.gather(peak_rss_mb(), root=0)
+    log = petsc_stage_summary(comm)
     if comm.rank:
         return
     share_mb = BYTES_PER_NONZERO * res.nnz / comm.size / 2**20
@@ -91,6 +95,14 @@ def run_one(args) -> None:
         "methods": {k: v.get("method") for k, v in res.solves.items()},
         "iterations": {k: v.get("iterations") for k, v in res.solves.items()},
         "n_components": res.n_components,
+        "matvecs": {k: v.get("matvecs") for k, v in res.solves.items()},
+        "pc_applications": {k: v.get("pc_applications") for k, v in res.solves.items()},
+        # the halo: ghost entries each rank receives a product (the off-diagonal block's columns)
+        "ghosts_per_rank": res.ghosts, "halo_bytes_total": 8 * sum(res.ghosts),
+        "halo_bytes_max": 8 * max(res.ghosts, default=0),
+        "log_stages": {k: {q: v / args.repeats if q != "seconds" else v for q, v in d.items()}
+                       for k, d in log.items()},
+        "reductions": stage_reductions(log, res.solves, args.repeats),
     }
     if res.theory:
         exact = res.theory["condition_number_exact"]
@@ -101,6 +113,50 @@ def run_one(args) -> None:
         json.dump(row, fh, indent=1, default=float)
 
 
+def petsc_stage_summary(comm) -> dict:
+    """PETSc's own per-stage figures from its log ('Summary of Stages' of ``PETSc.Log.view``):
+    {stage: {seconds (mean over ranks), messages (all ranks), message_bytes (mean length),
+    reductions}}, summed over the repeats; on rank 0 ({} elsewhere)."""
+    from petsc4py import PETSc
+
+    with tempfile.NamedTemporaryFile(suffix=".log", delete=False) as tmp:
+        path = tmp.name
+    viewer = PETSc.Viewer().createASCII(path, comm=comm)
+    PETSc.Log.view(viewer)
+    viewer.destroy()
+    comm.Barrier()
+    out = {}
+    if comm.rank == 0:
+        with open(path) as fh:
+            text = fh.read().split("Summary of Stages:", 1)[1].split("\n")[2:]
+        for line in text:
+            if ":" not in line or not line.strip():
+                break
+            name, numbers = line.split(":", 1)[1].rsplit(":", 1)
+            v = numbers.split()
+            out[name.strip()] = {"seconds": float(v[0]), "messages": float(v[4]), "message_bytes": float(v[6]),
+                                 "reductions": float(v[8])}
+        os.unlink(path)
+    return out
+
+
+#: The pipeline's stages and the two solves (their own PETSc log stages within ``extremes``).
+LOG_STAGES = ("assembly", "multigrid_matrix", "components", "matrix", "results", "lambda_min", "lambda_max",
+              "extremes")
+
+
+def stage_reductions(log: dict, solves: dict, repeats: int) -> dict:
+    """Global reductions a run by stage: PETSc's (its log) plus the Lanczos run's own mpi4py
+    allreduces (``own_reductions``, not in PETSc's log), and the whole run's."""
+    out = {k: log[k]["reductions"] / repeats for k in LOG_STAGES if k in log}
+    own = max((s.get("own_reductions", 0) for s in solves.values() if s.get("method") == "lanczos"), default=0)
+    if own:
+        key = "lambda_max" if "lambda_max" in out else "extremes"
+        out[key] = out.get(key, 0.0) + own
+    out["run"] = sum(v["reductions"] for v in log.values()) / repeats + own
+    return out
+
+
 # -- the driver: every size in a fresh process ---------------------------------------------------
 
 def child_env() -> dict:
@@ -109,6 +165,7 @@ def child_env() -> dict:
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
     env.setdefault("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+    env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")  # more ranks than cores: a waiting rank yields its core
     if os.geteuid() == 0:
         env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
         env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
@@ -153,6 +210,7 @@ def drive(args) -> None:
             os.unlink(path)
     ok = [row for row in rows if "failed" not in row]
     print_table(ok, args)
+    print_rank_table(ok)
     tag = f"scaling-d{args.dim}-j{args.jitter:g}" + (f"-{args.tag}" if args.tag else "")
     out = {"args": vars(args), "machine": ok[0]["machine"] if ok else _util_machine_safe(), "rows": rows}
     _util.write_json(_util.out_path(tag + ".json"), out)
@@ -223,6 +281,76 @@ def print_table(rows, args) -> None:
     print(HEADER)
     for row in sorted(rows, key=lambda r: (r["N"], r["ranks"])):
         print(format_row(row, rows))
+
+
+RANK_STAGES = (("assembly", "assembly"), ("components", "components"), ("matrix", "matrix"),
+               ("lambda_min", "λ_min"), ("lambda_max", "λ_max"))
+
+
+def kappa_gap(row, rows) -> float:
+    """|κ on R ranks / κ on 1 rank − 1| for the same set (NaN without a 1-rank row)."""
+    one = [r for r in rows if r["N"] == row["N"] and r["ranks"] == 1 and r.get("dim") == row.get("dim")]
+    return abs(row["condition_number"] / one[0]["condition_number"] - 1) if one else float("nan")
+
+
+def print_rank_table(rows) -> None:
+    """Where the time goes per rank: per stage the seconds (slowest rank) and the global reductions
+    (PETSc's log + the Lanczos run's own), the halo of a product of -L (8 bytes a ghost entry,
+    all ranks and the largest rank's), and κ against the 1-rank run."""
+    rows = [r for r in rows if "reductions" in r]
+    if not rows:
+        return
+    print("\nper rank: seconds (slowest rank) / global reductions per stage; halo = 8 B × ghost entries a "
+          "product of -L (all ranks, largest rank); |Δκ| against 1 rank")
+    head = "".join(f"{label:>16}" for _, label in RANK_STAGES)
+    print(f"{'d':>2}{'N':>9}{'R':>3}{head}{'halo all':>11}{'halo max':>10}{'run red.':>9}{'|Δκ|':>9}")
+    for row in sorted(rows, key=lambda r: (r["dim"], r["N"], r["ranks"])):
+        t, red = row["stages_s"], row["reductions"]
+        cells = "".join(f"{t.get(k, float('nan')):9.2f} /{red.get(k, 0):5.0f}" for k, _ in RANK_STAGES)
+        print(f"{row['dim']:2d}{row['N']:9d}{row['ranks']:3d}{cells}{row['halo_bytes_total'] / 2**20:9.2f}MB"
+              f"{row['halo_bytes_max'] / 2**10:8.0f}kB{red['run']:9.0f}{kappa_gap(row, rows):9.1e}")
+    worst = max((kappa_gap(r, rows) for r in rows if r["ranks"] > 1), default=float("nan"))
+    print(f"κ across ranks: largest |κ_R/κ_1 − 1| = {worst:.1e} ({'within' if worst <= 1e-10 else 'NOT within'} 1e-10)")
+
+
+def plot_ranks(paths, out_png) -> None:
+    """Seconds per stage, halo bytes and reductions against the number of ranks, one line a set."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = []
+    for path in paths:
+        with open(path) as fh:
+            rows += [r for r in json.load(fh)["rows"] if "failed" not in r and "reductions" in r]
+    sets = sorted({(r["dim"], r["N"]) for r in rows})
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    for i, key in enumerate(sets):
+        mine = sorted((r for r in rows if (r["dim"], r["N"]) == key), key=lambda r: r["ranks"])
+        ranks = [r["ranks"] for r in mine]
+        label = f"{key[0]}-D N = {key[1]:.3g}"
+        for stage, ls in (("total", "-"), ("assembly", ":"), ("lambda_min", "--"), ("lambda_max", "-.")):
+            y = [r["total_s"] if stage == "total" else r["stages_s"].get(stage, float("nan")) for r in mine]
+            axes[0].plot(ranks, y, ls=ls, marker="o" if stage == "total" else None, color=f"C{i}",
+                         label=f"{label}: {stage}")
+        axes[1].plot(ranks, [r["halo_bytes_max"] / 2**10 for r in mine], marker="o", color=f"C{i}",
+                     label=f"{label}: largest rank")
+        axes[1].plot(ranks, [r["halo_bytes_total"] / 2**10 for r in mine], ls=":", color=f"C{i}",
+                     label=f"{label}: all ranks")
+        axes[2].plot(ranks, [r["reductions"]["run"] for r in mine], marker="o", color=f"C{i}", label=label)
+    titles = ("seconds (slowest rank); 3–8 ranks oversubscribed on 2 cores", "halo of one product of -L, kB",
+              "global reductions a run (PETSc's log + Lanczos)")
+    for ax, title in zip(axes, titles):
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("ranks")
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6)
+    axes[0].set_yscale("log")
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
 
 
 # -- plots of several driver runs ------------------------------------------------------------------
@@ -304,7 +432,21 @@ def main():
     ap.add_argument("--plot", nargs="+", metavar="JSON", help="draw these driver outputs, compute nothing")
     ap.add_argument("--png", help="--plot: output file (default benchmarks/out/scaling.png)")
     ap.add_argument("--stages", help="--plot: stages drawn as well, e.g. assembly,extremes")
+    ap.add_argument("--plot-ranks", nargs="+", metavar="JSON", help="draw seconds per stage, halo and reductions "
+                    "against ranks from these driver outputs (with --png), and print their per-rank table")
     args = ap.parse_args()
+    if args.plot_ranks:
+        import _util
+
+        out = args.png or _util.out_path("scaling-ranks.png")
+        plot_ranks(args.plot_ranks, out)
+        rows = []
+        for path in args.plot_ranks:
+            with open(path) as fh:
+                rows += [r for r in json.load(fh)["rows"] if "failed" not in r]
+        print_rank_table(rows)
+        print(f"written {out}")
+        return
     if args.plot:
         import _util
 

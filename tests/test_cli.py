@@ -223,6 +223,68 @@ def test_a_run_past_petscs_indices_is_refused_by_the_plan(tmp_path, n, ranks, wo
     assert dry.returncode == 0 and "PETSc's indices: " in dry.stdout and all(w in dry.stdout for w in words)
 
 
+def test_dry_run_for_p_ranks_prints_their_plan_and_the_models_prediction(tmp_path):
+    """``--dry-run --ranks P``: the plan for P ranks (not the one rank it runs on), the model's
+    seconds per stage and whole, its memory a rank and efficiency; a slower network (the options)
+    predicts a longer run; nothing computed or written."""
+    text = "name: big\nparticles: {kind: lattice, dim: 3, n: 464, jitter: 0.2}\n" \
+           "kernel: {name: wendland-c2, h_over_dr: 2.0}\n"  # N = 10⁸
+    case = tmp_path / "big.yaml"
+    case.write_text(text)
+    done = sph([str(case), "--output", "r.h5", "--dry-run", "--ranks", "512"], tmp_path)
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    assert "plan: N = 99897344 on 512 ranks" in out and "model: 512 rank(s)" in out, out
+    for word in ("lambda_min", "lambda_max", "output", "whole run", "parallel efficiency", "GiB a rank",
+                 "hold the run on 512 rank(s)"):
+        assert word in out, (word, out)
+    assert "this machine" not in out and not (tmp_path / "r.h5").exists()
+    whole = _model_seconds(out)
+    slow = sph([str(case), "--dry-run", "--ranks", "512", "--network-latency", "1e-4", "--network-bandwidth=1e8"],
+               tmp_path)
+    assert slow.returncode == 0, slow.stderr
+    assert "α = 0.0001 s, β = 1e+08 B/s" in slow.stdout
+    assert _model_seconds(slow.stdout) > whole
+
+
+def _model_seconds(out: str) -> float:
+    """The model's whole run in seconds, from its line ``whole run    ~  2.23 min, ...``."""
+    value, unit = out.split("whole run    ~")[1].split()[:2]
+    return float(value) * {"s,": 1.0, "s;": 1.0, "min,": 60.0, "min;": 60.0}[unit]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--ranks", "64"], ("--ranks plans a run and needs --dry-run",)),
+    (["--network-latency", "1e-6"], ("--network-latency plans a run and needs --dry-run",)),
+    (["--dry-run", "--ranks", "0"], ("--ranks: a whole number of ranks ≥ 1, not '0'",)),
+    (["--dry-run", "--ranks", "many"], ("--ranks: a whole number",)),
+    (["--dry-run", "--network-bandwidth", "-5"], ("--network-bandwidth: bytes a second",)),
+])
+def test_the_plans_options_are_refused_in_one_line_without_dry_run_or_a_value(tmp_path, args, words):
+    case = case_file(tmp_path, GOOD)
+    done = sph([str(case), "--output", "r.h5", *args], tmp_path)
+    assert done.returncode == 2 and done.stdout == ""
+    line = done.stderr.strip()
+    assert len(line.splitlines()) == 1 and all(w in line for w in words), line
+    assert not (tmp_path / "r.h5").exists()
+
+
+def test_dry_run_for_p_ranks_checks_petscs_indices_on_p_ranks(tmp_path):
+    """3-D n = 300 (N = 2.7·10⁷, about 269 non-zeros a row: 7.3·10⁹): past 2³¹ − 1 a rank on 2
+    ranks (the plan names at least 4), within it on 8."""
+    text = "name: big\nparticles: {kind: lattice, dim: 3, n: 300, jitter: 0.2}\n" \
+           "kernel: {name: wendland-c2, h_over_dr: 2.0}\n"
+    case = tmp_path / "big.yaml"
+    case.write_text(text)
+    few = sph([str(case), "--dry-run", "--ranks", "2"], tmp_path)
+    assert few.returncode == 0, few.stderr
+    assert "PETSc's indices: about 3.63e+09 non-zeros a rank on 2 rank(s)" in few.stdout, few.stdout
+    assert "run on at least 4 ranks" in few.stdout
+    more = sph([str(case), "--dry-run", "--ranks", "8"], tmp_path)
+    assert more.returncode == 0, more.stderr
+    assert "indices of this PETSc hold the run on 8 rank(s)" in more.stdout and "run on at least" not in more.stdout
+
+
 def test_the_plans_rank_count_clears_the_index_limit():
     """``index_problem``'s advice: on the ranks it names, the same N fits PETSc's indices."""
     import re

@@ -33,9 +33,12 @@ COMMANDS = {
               "the reference paper's §4, case by case, against its statements"),
 }
 #: The options of a run, with the number of values each takes.
-RUN_OPTIONS = {"--output": 1, "--quiet": 0, "--dry-run": 0, "--progress": 1}
+RUN_OPTIONS = {"--output": 1, "--quiet": 0, "--dry-run": 0, "--progress": 1, "--ranks": 1,
+               "--network-latency": 1, "--network-bandwidth": 1}
+#: The options that only plan (they need --dry-run).
+PLAN_OPTIONS = ("--ranks", "--network-latency", "--network-bandwidth")
 
-HELP = """usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [--dry-run] [--progress SECONDS] [PETSc options]
+HELP = """usage: python -m sph_slepc CASE.yaml [--output FILE] [--quiet] [--dry-run [--ranks P]] [--progress SECONDS] [PETSc options]
        python -m sph_slepc COMMAND [ARGS...]      (COMMAND --help for its own options)
        python -m sph_slepc --help | --version
        mpiexec -n RANKS python -m sph_slepc ...   (the same answers on any number of ranks)
@@ -51,6 +54,12 @@ Run a case:
   --quiet              print only errors
   --dry-run            print the plan (stages, methods, memory and time a rank, whether it fits
                        this machine) and compute nothing
+  --ranks P            with --dry-run: the plan for P ranks and the scaling model's prediction
+                       (seconds per stage and whole, memory a rank, parallel efficiency against
+                       1 rank, PETSc's index limit on P ranks; docs/cluster.md)
+  --network-latency S, --network-bandwidth B/S
+                       the model's network: latency α in seconds (default 2e-6) and bandwidth β in
+                       bytes a second (default 1e10: InfiniBand HDR100)
   --progress SECONDS   during long eigen-solves, a line with the error estimate and the time left
                        at most every SECONDS (default 10; 0: at every check; off: never)
   PETSc options        -eps_*, -st_*, -ksp_*, -pc_*, -bv_*, ... apply to every eigen-solve; the
@@ -71,6 +80,8 @@ class _Run:
         self.case, self.output, self.quiet, self.dry_run = case, None, False, False
         self.progress: float | None = 10.0
         self.petsc: list[str] = []
+        self.ranks: int | None = None  # --dry-run --ranks P: plan for P ranks
+        self.network: dict = {}  # the model's alpha, beta
 
 
 def _suggest(word: str, choices) -> str:
@@ -106,6 +117,11 @@ def parse_args(argv: list[str]) -> _Run:
             run.petsc.append(word)
         i += 1
     split_petsc_options(run.petsc)  # syntax check now, before any heavy work
+    given = (run.ranks is not None, "alpha" in run.network, "beta" in run.network)
+    planning = [option for option, here in zip(PLAN_OPTIONS, given) if here]
+    if planning and not run.dry_run:
+        raise UsageError(f"{planning[0]} plans a run and needs --dry-run (to run on P ranks: mpiexec -n P "
+                         "python -m sph_slepc CASE.yaml)")
     return run
 
 
@@ -116,6 +132,19 @@ def _set(run: _Run, option: str, value: str | None) -> None:
         run.quiet = True
     elif option == "--dry-run":
         run.dry_run = True
+    elif option == "--ranks":
+        if not (value.isdigit() and int(value) >= 1):
+            raise UsageError(f"--ranks: a whole number of ranks ≥ 1, not {value!r}")
+        run.ranks = int(value)
+    elif option in ("--network-latency", "--network-bandwidth"):
+        try:
+            number = float(value)
+        except ValueError:
+            number = -1.0
+        if not (number > 0.0 and number < float("inf")):
+            unit = "seconds" if option == "--network-latency" else "bytes a second"
+            raise UsageError(f"{option}: {unit} (a number > 0), not {value!r}")
+        run.network["alpha" if option == "--network-latency" else "beta"] = number
     elif value == "off":
         run.progress = None
     else:
@@ -166,7 +195,7 @@ def main(argv: list[str]) -> int:
     from .pipeline import NotConvergedError, run_case
     from .output.results import write_results
 
-    fits = _check_plan(case, comm, dry_run, split_petsc_options(petsc_args))
+    fits = _check_plan(case, comm, dry_run, split_petsc_options(petsc_args), args.ranks, args.network)
     if dry_run or not fits:
         return 0 if fits else 2
 
@@ -233,9 +262,11 @@ def _fail(comm, message: str, status: int) -> int:
     return status
 
 
-def _check_plan(case, comm, dry_run: bool, petsc_options: dict) -> bool:
-    """Print the plan (``--dry-run``) or refuse, in one line, a run whose estimated memory
-    exceeds what this machine has; True when the run may go on."""
+def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | None = None,
+                network: dict | None = None) -> bool:
+    """Print the plan (``--dry-run``; with ``ranks``, for that many ranks, and the scaling model's
+    prediction on ``network``) or refuse, in one line, a run whose estimated memory exceeds what
+    this machine has; True when the run may go on."""
     import numpy as np
     from mpi4py import MPI
     from petsc4py import PETSc
@@ -250,7 +281,7 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict) -> bool:
         return True
     kernel = make_kernel(case.kernel.name, case.particles.dim, case.kernel.h_over_dr, case.particles.spacing)
     methods = {"lambda_min": lambda_min_method(case, kernel)[0], "lambda_max": lambda_max_method(case)[0]}
-    plan = make_plan(case, kernel, comm.size, methods, petsc_options)
+    plan = make_plan(case, kernel, ranks or comm.size, methods, petsc_options)
     node = comm.Split_type(MPI.COMM_TYPE_SHARED)
     here, node_rank = node.size, node.rank
     node.Free()
@@ -263,7 +294,9 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict) -> bool:
             print("\n".join(plan.lines()))
             if indices:
                 print(f"  PETSc's indices: {indices}")
-            if limit is not None:
+            if ranks is not None:
+                _print_model(case, kernel, ranks, methods, petsc_options, network or {}, indices)
+            elif limit is not None:
                 print(f"  this machine: {limit / 2**30:.2f} GiB available for {here} rank(s): "
                       f"{'does not fit' if too_big else 'fits'}")
         return True
@@ -282,6 +315,22 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict) -> bool:
     if refuse:
         comm.Barrier()  # rank 0's line out before any rank returns (see _fail)
     return not refuse
+
+
+def _print_model(case, kernel, ranks: int, methods: dict, petsc_options: dict, network: dict, indices) -> None:
+    """The scaling model's prediction of ``case`` on ``ranks`` ranks (``solve.scaling_model``)."""
+    import numpy as np
+    from petsc4py import PETSc
+
+    from .solve.scaling_model import Network, lines, predict
+
+    index_max = int(np.iinfo(PETSc.IntType).max)
+    if not indices:
+        print(f"  PETSc's indices: the {8 * np.dtype(PETSc.IntType).itemsize}-bit indices of this PETSc hold "
+              f"the run on {ranks} rank(s)")
+    net = Network(**network)
+    one = predict(case, kernel, 1, methods, net, petsc_options, index_max)
+    print("\n".join(lines(predict(case, kernel, ranks, methods, net, petsc_options, index_max), one, net)))
 
 
 def entry_point() -> None:

@@ -96,6 +96,7 @@ class _Run:
     left_null: list = field(default_factory=list)  # a non-symmetric operator's left null vectors
     n_walls: int = -1  # extrapolated walls: the wall particles (-1: none counted)
     n_walls_used: int = -1  # those with a fluid particle within their support
+    ghosts: list = field(default_factory=list)  # per rank: the ghost entries a product of -L receives
     results: Results | None = None
 
     @property
@@ -117,8 +118,15 @@ class _Run:
         return own if self.removed is None else own[~self.removed]
 
     def timed(self, stage: str, function) -> None:
+        """``function(self)`` timed (slowest rank) and logged as PETSc's log stage ``stage``, so
+        that ``-log_view`` (and ``PETSc.Log``) give its products, messages and reductions."""
+        log_stage = PETSc.Log.Stage(stage)
+        log_stage.push()
         t0 = time.perf_counter()
-        function(self)
+        try:
+            function(self)
+        finally:
+            log_stage.pop()
         self.timings[stage] = self.comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
 
 
@@ -226,6 +234,9 @@ def _matrix(run: _Run) -> None:
     """The PETSc matrices on the rows' own arrays, and the null space of -L (Eq. (3))."""
     rows = run.rows
     run.mat = create_matrix(rows, run.comm)
+    # the ghost entries a product receives: PETSc renumbered the off-diagonal block's columns to 0..g-1
+    off = rows.off_indices if run.comm.size > 1 else None
+    run.ghosts = run.comm.allgather(int(off.max()) + 1 if off is not None and len(off) else 0)
     run.pc_mat = None if rows.truncated is None else create_matrix(rows.truncated, run.comm)
     rows.truncated = None  # its arrays now belong to pc_mat, freed with it
     run.null_weights = rows.null_weights
@@ -502,7 +513,7 @@ def _new_results(run: _Run) -> None:
         periodic=particles.periodic, n_components=run.n_components, nnz=run.nnz,
         operator=(particles.walls.model if particles.walls is not None else "pinned"
                   if case.solve.constant_mode == "pin" else "dirichlet" if case.surface.dirichlet else "deflated"),
-        timings=run.timings,
+        timings=run.timings, ghosts=list(run.ghosts),
         versions={"petsc": "%d.%d.%d" % PETSc.Sys.getVersion(), "slepc": "%d.%d.%d" % SLEPc.Sys.getVersion()},
     )
     results = run.results

@@ -66,6 +66,7 @@ class Results:
     theory_modes: dict = field(default_factory=dict)  # per exact eigenvalue: wave_numbers, eigenvalues_eq29
     eigenvectors: dict = field(default_factory=dict)  # name -> (N,) array
     timings: dict = field(default_factory=dict)  # stage -> seconds (max over ranks)
+    ghosts: list = field(default_factory=list)  # per rank: ghost entries a product of -L receives (its halo)
     preconditioned: dict = field(default_factory=dict)  # name -> PreconditionedResult.as_dict()
     versions: dict = field(default_factory=dict)
 

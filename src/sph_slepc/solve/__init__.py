@@ -6,6 +6,8 @@ Rooms:
                        picks them for a case (``auto``), plain Python;
 * ``plan``             the plan of a run before any heavy work (stages, methods, memory, time;
                        ``--dry-run`` and the refusal of runs that cannot fit), plain Python;
+* ``scaling_model``    what a run would cost on P ranks of a cluster (per-rank rates, a network's
+                       α and β; ``--dry-run --ranks P``), plain Python;
 * ``preconditioners``  the explicit SPD matrices M of the preconditioner study (NumPy/SciPy);
 * ``memory``           giving freed memory back between stages;
 * ``progress``         a progress line with the time left during long iterative solves;
@@ -16,6 +18,6 @@ Rooms:
 
 May import: ``sph_slepc.kernels``, ``sph_slepc.particles``, ``sph_slepc.operator``,
 ``sph_slepc.theory``.  Only ``petsc/`` imports petsc4py, slepc4py and mpi4py; ``methods``, ``plan``,
-``preconditioners``, ``memory`` and ``progress`` import without them.  Nothing here reads a case file: it is
-given typed objects (``sph_slepc.config``).
+``scaling_model``, ``preconditioners``, ``memory`` and ``progress`` import without them.  Nothing
+here reads a case file: it is given typed objects (``sph_slepc.config``).
 """

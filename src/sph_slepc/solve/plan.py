@@ -55,6 +55,8 @@ class Plan:
     stages: list = field(default_factory=list)  # (stage, method or note, seconds)
     memory_per_rank: float = 0.0  # bytes, peak
     matrix_per_rank: float = 0.0
+    products: dict = field(default_factory=dict)  # λ name -> matrix-vector products expected
+    support_over_spacing: float = 0.0  # R / δr
 
     def index_problem(self, index_max: int) -> str | None:
         """Why PETSc's integers (largest value ``index_max``: 2³¹ − 1 for a default build) cannot
@@ -108,7 +110,7 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     halo = min(N, n + halo_layers * N / side)
     tree = TREE_BYTES * halo
     transients = [16.0 * n]  # components: labels only
-    plan = Plan(N, ranks, z, matrix_per_rank=matrix)
+    plan = Plan(N, ranks, z, matrix_per_rank=matrix, support_over_spacing=kernel.support_radius / p.spacing)
     # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
     radius = preconditioner_radius(case, methods["lambda_min"], kernel, petsc_options)
     pc_share = 0.0 if radius is None else min(1.0, nnz_per_row(p.dim, radius, p.spacing) / z)
@@ -150,6 +152,7 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
                 products = 10.0 * math.sqrt(kappa) if name == "lambda_min" else top
                 transients.append(2 * ncv * 8.0 * n)
             plan.stages.append((name, f"{method}, about {products:.0f} products", products * matvec))
+            plan.products[name] = products
     if case.solve.spectrum == "full":
         transients.append(16.0 * N * N)
         plan.stages.append(("spectrum", "dense LAPACK on rank 0", N**3 / 3e9))

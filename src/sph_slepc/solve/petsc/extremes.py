@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -86,6 +87,7 @@ class Extreme:
     pc_matrix_radius: float = math.nan  # ρ of P_ρ, the preconditioner's matrix (nan: the operator itself)
     pc_matrix_nnz: int = -1  # its non-zeros (-1: the operator itself)
     pc_applications: int = -1  # preconditioner applications, all attempts (-1: not counted by SLEPc)
+    own_reductions: int = 0  # MPI reductions outside PETSc (the Lanczos run's; PETSc's own are in its log)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -135,8 +137,9 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         t0 = time.perf_counter()
         try:
             progress = Progress(log, " and ".join(NAMES[w] for w in lanczos_ends), "lanczos", tol, progress_seconds)
-            run, lanczos_vectors = lanczos_extremes(mat, null_space, tol, lanczos_ends, max_steps=max_steps,
-                                                    vectors=vectors, progress=progress)
+            with _log_stage("lambda_max" if lanczos_ends == ("largest",) else "lanczos"):
+                run, lanczos_vectors = lanczos_extremes(mat, null_space, tol, lanczos_ends, max_steps=max_steps,
+                                                        vectors=vectors, progress=progress)
         except LanczosError as exc:
             raise NotConvergedError(str(exc)) from None
         for name, end in run.ends.items():
@@ -151,7 +154,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                 else "CONVERGED_ERROR_ESTIMATE", n_converged=1, residual_norm=residual,
                 relative_residual=residual / abs(end.value) if end.value else math.inf,
                 residual_tol=math.nan, gap=end.gap, ncv=run.steps, deflation_dim=len(null_space),
-                matrix_size=mat.getSize()[0], seconds=time.perf_counter() - t0,
+                matrix_size=mat.getSize()[0], seconds=time.perf_counter() - t0, own_reductions=run.reductions,
             )
         vecs.update(lanczos_vectors)
     for name in ("lambda_min", "lambda_max"):
@@ -163,16 +166,30 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
-        out[name], vector = _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
-                                               log, initial.pop(name, []),
-                                               preconditioner_mat if name == "lambda_min" else None,
-                                               trust_gap=name not in residual_bound, progress_seconds=progress_seconds)
+        with _log_stage(name):
+            out[name], vector = _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted,
+                                                   user, log, initial.pop(name, []),
+                                                   preconditioner_mat if name == "lambda_min" else None,
+                                                   trust_gap=name not in residual_bound,
+                                                   progress_seconds=progress_seconds)
         out[name].seconds = time.perf_counter() - t0
         if vectors:
             vecs[name] = vector
         else:
             vector.destroy()
     return out, vecs
+
+
+@contextmanager
+def _log_stage(name: str):
+    """PETSc's log stage ``name`` (nested in the pipeline's ``extremes``) while the block runs:
+    ``-log_view`` gives each solve's products, messages and reductions apart."""
+    stage = PETSc.Log.Stage(name)
+    stage.push()
+    try:
+        yield
+    finally:
+        stage.pop()
 
 
 def ritz_pairs(mat, vectors, which: str):

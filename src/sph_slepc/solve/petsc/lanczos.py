@@ -67,6 +67,7 @@ class LanczosRun:
     max_steps: int
     reason: str
     history: list = field(default_factory=list)  # (step, θ_min, θ_max, est_min, est_max)
+    reductions: int = 0  # MPI reductions of the recurrence (mpi4py's, which PETSc's log does not count)
 
 
 def _ritz(alpha: np.ndarray, beta: np.ndarray, end: str, k: int = RITZ_PER_END):
@@ -127,12 +128,18 @@ class _Recurrence:
         self._arrays[id(self.v_prev)][:] = 0.0
         self.beta = 0.0
 
+    reductions = 0  # MPI reductions so far
+
     def _sum(self, local):
-        return self.comm.allreduce(local) if self.comm.size > 1 else local
+        if self.comm.size == 1:
+            return local
+        self.reductions += 1
+        return self.comm.allreduce(local)
 
     def _sum_array(self, local: np.ndarray) -> np.ndarray:
         if self.comm.size == 1:
             return local
+        self.reductions += 1
         out = np.empty_like(local)
         self.comm.Allreduce(local, out)
         return out
@@ -233,7 +240,7 @@ def lanczos_extremes(
     finally:
         recurrence.destroy()
     run = LanczosRun(ends={state[w].name: state[w] for w in ends if w in state}, steps=steps, tol=tol,
-                     max_steps=max_steps, reason=reason, history=history)
+                     max_steps=max_steps, reason=reason, history=history, reductions=recurrence.reductions)
     if reason == "max_steps":
         worst = max(run.ends.values(), key=lambda e: e.relative_error_estimate) if run.ends else None
         what = f"{worst.name}: relative error estimate {worst.relative_error_estimate:.1e}" if worst else "nothing"
