@@ -12,7 +12,8 @@ of round trips): α = half a small round trip, β = bytes / (half a large round 
 ``--check`` predicts every measured row on a machine of ``--cores`` cores (ranks past them share
 them) and α, β given, with the core speed of each set taken from its own 1-rank row (the model's
 1-rank whole run over the measured one), so the 2–8-rank rows are predictions, not fits.
-``--tables`` writes benchmarks/out/cluster-model.{json,csv} and prints Markdown tables.
+Each writes benchmarks/out/cluster-model-{network,check,tables}.{json,csv} (the flags given) and
+prints Markdown tables; ``--tables`` uses the model's InfiniBand unless ``--alpha``/``--beta`` say otherwise.
 """
 from __future__ import annotations
 
@@ -204,11 +205,12 @@ def main():
     if args.tables:
         out["tables"] = tables(net)
     if out:
-        _util.write_json(_util.out_path("cluster-model.json"), out)
+        tag = "cluster-model-" + "-".join(k for k in ("network", "check", "tables") if getattr(args, k))
+        _util.write_json(_util.out_path(tag + ".json"), out)
         rows = out.get("check", []) + out.get("tables", {}).get("strong", []) + out.get("tables", {}).get("weak", [])
         if rows:
-            _util.write_csv(_util.out_path("cluster-model.csv"), rows)
-        print("written benchmarks/out/cluster-model.json" + (", cluster-model.csv" if rows else ""))
+            _util.write_csv(_util.out_path(tag + ".csv"), rows)
+        print(f"written benchmarks/out/{tag}.json" + (f", {tag}.csv" if rows else ""))
 
 
 if __name__ == "__main__":
