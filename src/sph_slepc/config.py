@@ -38,7 +38,11 @@ from .particles import (
     FluidAndWalls,
     Lattice,
     ShiftedParticles,
+    Snapshots,
     TaylorGreenParticles,
+    find_snapshots,
+    is_sequence,
+    matching_files,
 )
 
 SPECTRUM_MODES = ("none", "full", "density")
@@ -360,7 +364,8 @@ SCHEMA: dict[str, dict[str, tuple]] = {
         "path": (C.string, REQUIRED, "PySPH output (.hdf5, .npz), CSV (.csv, a header naming the columns x, y[, z] "
                  "and fields), legacy VTK POLYDATA (DualSPHysics PartVTK), VTK XML PolyData .vtp (SPHinXsys), or "
                  "any point file meshio reads (.vtu, .vtk, .xdmf, …); relative to the case file; checked: finite, "
-                 "no two particles at the same position"),
+                 "no two particles at the same position. For the series command also a glob (run/*.hdf5) or a "
+                 "folder of snapshot files, run one after another in time order (docs/series.md)"),
         "dim": (C.integer(1, 3), REQUIRED, "space dimension d: the d coordinates of particles.axes are used; a set "
                 "flat in one of them (every particle has the same y, say) is refused: a set of lower dimension"),
         "axes": (C.axes, "auto", "the file's coordinates the set takes (readers keep x, y, z, a coordinate a file "
@@ -544,8 +549,10 @@ def _key(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
 
 
-def load_case(path: str, output_override: str | None = None) -> Case:
-    """Read and validate a case file; raises CaseError with a one-line message."""
+def load_case(path: str, output_override: str | None = None, snapshot: str | None = None) -> Case:
+    """Read and validate a case file; raises CaseError with a one-line message.  ``snapshot``:
+    the one file of a series (``series_snapshots``) to take as ``particles.path`` (kind: file);
+    without it a ``particles.path`` naming a sequence is refused (``series`` runs those)."""
     try:
         with open(path, encoding="utf-8") as fh:
             text = fh.read()
@@ -584,6 +591,7 @@ def load_case(path: str, output_override: str | None = None) -> Case:
         file_path = p["path"]
         if not os.path.isabs(file_path):
             file_path = os.path.join(os.path.dirname(os.path.abspath(path)), file_path)
+        file_path = _one_snapshot(path, p["path"], file_path, snapshot)
         if p["box"] is not None and len(p["box"]) != p["dim"]:
             raise CaseError(f"{path}: particles.box: needs {p['dim']} lengths, one per dimension (got {len(p['box'])})")
         if p["axes"] != "auto" and len(p["axes"]) != p["dim"]:
@@ -657,6 +665,45 @@ def load_case(path: str, output_override: str | None = None) -> Case:
         path=path, text=text, name=name, particles=particles,
         kernel=kernel, solve=solve, theory=top["theory"], output=output, surface=surface,
     )
+
+
+def _one_snapshot(path: str, given: str, file_path: str, snapshot: str | None) -> str:
+    """The particle file of a run: ``snapshot`` (one file of a series), else ``file_path``,
+    refused when it names a sequence (a glob or a folder: the ``series`` command runs those)."""
+    if snapshot is not None:
+        return os.path.abspath(snapshot)
+    if is_sequence(file_path):
+        count = len(matching_files(file_path)[0])
+        matches = f"matches {count} file{'s' if count != 1 else ''}" if count else "matches no particle file"
+        raise CaseError(f"{path}: particles.path: {given} {matches} (a sequence of snapshots): a run takes one "
+                        f"file; python -m sph_slepc series {path} runs them one after another")
+    return file_path
+
+
+def series_snapshots(path: str) -> Snapshots:
+    """The snapshot files of a series case, in order (``particles/sequences.py``): its
+    ``particles.path`` (kind: file) a file, a glob or a folder, relative to the case file.
+    CaseError (one line naming particles.path) when none matches, formats are mixed, ...; a case
+    that is bad otherwise gets ``load_case``'s own error."""
+    from .particles import ParticleFileError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            raw = yaml.load(fh.read(), Loader=_Loader)
+    except (OSError, yaml.YAMLError):
+        raw = None
+    p = raw.get("particles") if isinstance(raw, dict) else None
+    if not isinstance(p, dict) or p.get("kind") != "file" or not isinstance(p.get("path"), str) or not p["path"]:
+        if not isinstance(p, dict) or p.get("kind") == "file":
+            load_case(path)  # its own one-line error (unreadable, not YAML, particles.path missing)
+        raise CaseError(f"{path}: particles.kind: a series needs kind: file, particles.path naming its snapshot "
+                        f"files (a glob, a folder or one file) (got {p.get('kind')!r})")
+    given = p["path"]
+    where = given if os.path.isabs(given) else os.path.join(os.path.dirname(os.path.abspath(path)), given)
+    try:
+        return find_snapshots(where, given)
+    except ParticleFileError as exc:
+        raise CaseError(f"{path}: particles.path: {exc}") from None
 
 
 def check_nonsymmetric(path: str, solve: SolveSpec) -> None:

@@ -42,7 +42,8 @@ Rooms: ``lattice`` (Bravais lattices and jitter), ``readers`` (files: PySPH HDF5
 formats, CSV), ``file_walls`` (a file's walls: its wall particles from an array, a field or a
 second file), ``generators`` (Taylor–Green advection, Fickian shifting), ``walled`` (a fluid set
 and its wall particles as one set of unknowns, ``FluidAndWalls``: the ``unknowns`` wall model),
-``matrix_files`` (a
+``sequences`` (the files of a series of snapshots: a glob or a folder, ordered by their
+stated time or the numbers in their names), ``matrix_files`` (a
 user's own matrix file: format detection, Matrix Market headers, positions; the PETSc side is
 ``solve/petsc/matrix_files.py``), ``base`` (what they share, the walls as data).  ``from sph_slepc.particles import X`` works for every public name.
 
@@ -76,6 +77,7 @@ from .generators import (
 )
 from .lattice import PACKINGS, Lattice
 from .walled import FluidAndWalls
+from .sequences import Snapshots, find_snapshots, is_sequence, matching_files
 from .readers import (
     AXES,
     DENSITY_FIELDS,
@@ -101,5 +103,5 @@ __all__ = [
     "morton_order", "outside_box", "ownership_range", "periodic_difference", "read_csv",
     "read_meshio", "read_pysph_hdf5", "read_pysph_npz", "read_raw", "select_axes", "uniform_ball",
     "wrap_into_box", "ShiftedParticles", "TaylorGreenParticles", "TAYLOR_GREEN_STEPS_PER_TIME", "rk4",
-    "taylor_green_velocity",
+    "taylor_green_velocity", "Snapshots", "find_snapshots", "is_sequence", "matching_files",
 ]

@@ -589,6 +589,7 @@ class Axes:
     extent: float = 0.0
     note: str = ""
     warning: str = ""
+    varying: tuple = ()  # the file's coordinates that vary (0, 1, 2): the set's own dimension
 
     @property
     def names(self) -> tuple:
@@ -648,7 +649,7 @@ def select_axes(path: str, raw: RawParticles, dim: int, axes="auto") -> Axes:
         warning = (f"{path}: {ranges} varies and is dropped: axes auto takes the first {dim} coordinates of "
                    f"{len(varying)} that vary (a projection); particles.dim: {len(varying)} takes them all, "
                    "particles.axes others")
-    return Axes(index, plane, extent, note, warning)
+    return Axes(index, plane, extent, note, warning, tuple(varying))
 
 
 def take_axes(path: str, raw: RawParticles, axes: Axes, what: str = "particle {}", key: str = "axes") -> np.ndarray:
