@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # sph_slepc: set up on first use, then run.
 #   ./run.sh CASE.yaml [-n RANKS] [-- PETSC_OPTIONS...]   run a case under mpiexec (2 ranks by default)
+#   ./run.sh series CASE.yaml [-n RANKS] [--resume] [--on-error skip] [...]   a run per snapshot file
 #   ./run.sh test [PYTEST_ARGS...]                        the test suite, serial and with 2 ranks
 #   ./run.sh theory --dim D --n N --kernel NAME --h-over-dr H [--json]
 #   ./run.sh compare A.h5 B.h5 [...] [--labels a,b] [--output STEM]    overlays and a table of several results
@@ -102,7 +103,9 @@ run_tests() {
 }
 
 run_case() {
-    local case=$1 ranks=2
+    local command=() ranks=2
+    if [ "$1" = series ]; then command=(series); shift; fi
+    local case=$1
     shift
     local petsc=()
     while [ $# -gt 0 ]; do
@@ -113,7 +116,7 @@ run_case() {
         esac
     done
     [[ "$ranks" =~ ^[1-9][0-9]*$ ]] || die "-n: a positive number of ranks, not '$ranks'"
-    run_mpi "$ranks" python -m sph_slepc "$case" "${petsc[@]}"
+    run_mpi "$ranks" python -m sph_slepc "${command[@]}" "$case" "${petsc[@]}"
 }
 
 run_mpi() {
@@ -134,7 +137,7 @@ run_mpi() {
     exit "$status"
 }
 
-[ $# -ge 1 ] || { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+[ $# -ge 1 ] || { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 setup
 case "$1" in
     test) shift; run_tests "$@" ;;
@@ -142,6 +145,8 @@ case "$1" in
     paper) run_mpi 2 python -m sph_slepc "$@" ;;
     python) shift; exec python "$@" ;;
     setup) ;;
+    series) [ -f "${2:-}" ] || die "${2:-}: no such case file (usage: ./run.sh series CASE.yaml [-n RANKS] [options])"
+            run_case "$@" ;;
     *) [ -f "$1" ] || die "$1: no such case file (usage: ./run.sh CASE.yaml [-n RANKS] [-- PETSc options])"
        run_case "$@" ;;
 esac

@@ -1,5 +1,5 @@
 """The command line: ``python -m sph_slepc CASE.yaml [options]`` runs a case; the subcommands of
-``COMMANDS`` (``theory``, ``compare``, ``stress``, ``paper``) live with their stage and are
+``COMMANDS`` (``theory``, ``compare``, ``stress``, ``series``, ``paper``) live with their stage and are
 found through that table, so nothing imports this module.  The only module that touches
 ``COMM_WORLD``.
 
@@ -29,6 +29,8 @@ COMMANDS = {
                 "several results files side by side: spectra, distributions and a table"),
     "stress": ("sph_slepc.studies.stress", "stress [--quick] [--output DIR]",
                "the stress suite, every probe against an independent reference"),
+    "series": ("sph_slepc.studies.series", "series CASE.yaml [--resume] [--on-error stop|skip] [--cold] [--output FILE] "
+               "[PETSc options]", "a run per snapshot file of particles.path (a glob or a folder), one series file"),
     "paper": ("sph_slepc.studies.paper", "paper [--cases DIR] [--output DIR] [--quick]",
               "the reference paper's §4, case by case, against its statements"),
 }

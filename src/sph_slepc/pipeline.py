@@ -637,11 +637,12 @@ STAGES = (
 
 
 def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quiet: bool = False,
-             progress_seconds: float | None = PROGRESS_SECONDS) -> Results:
+             progress_seconds: float | None = PROGRESS_SECONDS, warm=None) -> Results:
     """Run ``case`` on ``comm``: the ``STAGES`` it needs, in order.  ``petsc_options``
     (``{'eps_tol': '1e-8', ...}``) are the user's solver options, overriding the case file (plain:
     every solve; prefixed: one solve); long solves print a progress line every
-    ``progress_seconds`` (None: never)."""
+    ``progress_seconds`` (None: never).  ``warm``: what the previous snapshot's run handed on
+    (its ``results.carried``) to start the solves from; not used yet (``carried`` is None)."""
     particles = case.particles
     run = _Run(case, comm, dict(petsc_options or {}), Reporter(comm, quiet),
                make_kernel(case.kernel.name, max(particles.dim, 1), case.kernel.h_over_dr, particles.spacing),
@@ -659,6 +660,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 run.say(REPORTS[stage](run))
         if skipped:
             run.say(f"  stages skipped: {'; '.join(skipped)}")
+        run.results.carried = None  # what a next snapshot's solves start from (warm starts: not yet)
         return run.results
     finally:
         _free(run)
