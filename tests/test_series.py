@@ -347,3 +347,41 @@ def test_the_command_line_of_a_series(tmp_path, capsys, comm):
     err = capsys.readouterr().err
     if comm.rank == 0:
         assert "particles.path: nothing/*.hdf5: the pattern matches no particle file" in err
+
+
+@pytest.mark.skipif(int(os.environ.get("OMPI_COMM_WORLD_SIZE", os.environ.get("PMI_SIZE", "1"))) > 1,
+                    reason="the subprocess runs in the serial pass only")
+def test_sigterm_keeps_the_finished_snapshots_and_resume_completes_them(tmp_path):
+    """A real interruption: the series as a process, SIGTERM once its file holds a snapshot; exit 130,
+    the file holds what finished; --resume runs the rest."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    folder = tmp_path / "run"
+    folder.mkdir()
+    for k in range(16):
+        write_pysph_hdf5(folder / f"big_{k}.hdf5", fluid(jittered(30, k), k), t=0.1 * k)
+    case = series_case(tmp_path, "run/*.hdf5")
+    out = tmp_path / "s.h5"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.path.join(os.path.dirname(
+        os.path.dirname(os.path.abspath(__file__))), "src"), os.environ.get("PYTHONPATH")])))
+    command = [sys.executable, "-m", "sph_slepc", "series", case, "--output", str(out)]
+    process = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 120
+    while not out.exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "interrupted;" in err and "finished snapshots kept in" in err
+    with h5py.File(out, "r") as f:
+        first = [x.decode() for x in f["series/source"][()]]
+    assert 1 <= len(first) < 16 and first == [f"run/big_{k}.hdf5" for k in range(len(first))]
+    done = subprocess.run(command + ["--resume", "--quiet"], cwd=tmp_path, capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    with h5py.File(out, "r") as f:
+        assert [x.decode() for x in f["series/source"][()]] == [f"run/big_{k}.hdf5" for k in range(16)]
+        np.testing.assert_array_equal(f["series/time"][()], 0.1 * np.arange(16))
