@@ -18,7 +18,7 @@ LAYERS = ["arguments", "runtime", "kernels", "particles", "operator", "theory", 
 ANYWHERE = {"sph_slepc", "arguments", "runtime"}
 #: Modules that must import without petsc4py, slepc4py or mpi4py.
 WITHOUT_PETSC = ["kernels", "particles", "operator", "theory", "theory.command", "solve.methods", "solve.plan",
-                 "solve.preconditioners", "solve.memory", "solve.progress", "config", "output", "output.results",
+                 "solve.preconditioners", "solve.memory", "solve.progress", "solve.warm", "config", "output", "output.results",
                  "output.plots", "output.report", "output.paraview", "output.compare", "arguments", "runtime"]
 SOLVER_STACK = ("petsc4py", "slepc4py", "mpi4py")
 

@@ -36,7 +36,10 @@ The interface every kind of set offers (``Lattice``, ``FileParticles``, ``Taylor
 
 Sets held whole on every rank (files, generated sets) also have ``source_index`` (the index of
 each particle in the file, or its starting lattice site) and ``summary`` (one line on how the
-set was made, for the pipeline to print).
+set was made, for the pipeline to print).  Every set has ``identity``: each particle's identity
+across the snapshots of a series, in global order (a file's id field, ``IDENTITY_FIELDS``: PySPH
+``gid``, DualSPHysics ``Idp``, SPHinXsys ``OriginalParticle_ID``; a generated set's starting
+lattice site), or None (lattices, files without one): ``solve/warm.py`` then maps by position.
 
 Rooms: ``lattice`` (Bravais lattices and jitter), ``readers`` (files: PySPH HDF5/npz, meshio
 formats, CSV), ``file_walls`` (a file's walls: its wall particles from an array, a field or a
@@ -80,6 +83,7 @@ from .readers import (
     AXES,
     DENSITY_FIELDS,
     FILE_FORMATS,
+    IDENTITY_FIELDS,
     MASS_FIELDS,
     OUTSIDE_BOX,
     FileParticles,
@@ -95,7 +99,7 @@ from .readers import (
 
 __all__ = [
     "WALL_MODELS", "WALL_SIDES", "Walls", "WALL_SOURCES", "FileWalls",
-    "AXES", "DENSITY_FIELDS", "FILE_FORMATS", "MASS_FIELDS", "OUTSIDE_BOX", "PACKINGS",
+    "AXES", "DENSITY_FIELDS", "FILE_FORMATS", "IDENTITY_FIELDS", "MASS_FIELDS", "OUTSIDE_BOX", "PACKINGS",
     "FileParticles", "FluidAndWalls", "Lattice", "NonUniformVolumeError", "ParticleFileError", "PointSet",
     "RawParticles", "box_candidates", "coincident_pair", "detect_format", "indexed_random",
     "morton_order", "outside_box", "ownership_range", "periodic_difference", "read_csv",

@@ -174,6 +174,7 @@ class PointSet:
     dim: int
     spacing: float
     walls = None  # a file's walls: not yet (Walls for lattices)
+    identity = None  # each particle's identity across the snapshots of a series, in global order, or None
 
     def _points(self) -> tuple[np.ndarray, np.ndarray | None]:  # pragma: no cover
         raise NotImplementedError

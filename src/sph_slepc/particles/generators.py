@@ -143,6 +143,11 @@ class TaylorGreenParticles(PointSet):
         """The lattice site (global index of ``Lattice(2, n)``) each particle started from."""
         return self._made[1]
 
+    @property
+    def identity(self) -> np.ndarray:
+        """The lattice site each particle started from: the same particle at every ``time``."""
+        return self._made[1]
+
     @cached_property
     def integration_error(self) -> float:
         """Estimated largest position error of the integration (length units): 16/15 of the
@@ -248,6 +253,8 @@ class ShiftedParticles(PointSet):
     @property
     def source_index(self) -> np.ndarray:
         return np.arange(self.n_particles)
+
+    identity = source_index  # the lattice site each particle was shifted from
 
     @property
     def n_particles(self) -> int:

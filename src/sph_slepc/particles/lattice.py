@@ -58,6 +58,8 @@ def _packing(packing: str, dim: int) -> tuple[np.ndarray, np.ndarray]:
 class Lattice:
     """A lattice of ``n`` cells per direction (see the module docstring for the geometry)."""
 
+    identity = None  # not held whole: a series of lattices is mapped by position (solve/warm.py)
+
     dim: int
     n: int
     spacing: float = 1.0

@@ -78,6 +78,9 @@ FILE_FORMATS = ("auto", "pysph", "meshio", "csv")
 OUTSIDE_BOX = ("wrap", "error")
 MASS_FIELDS = ("m", "mass")
 DENSITY_FIELDS = ("rho", "rhop", "density")
+#: Fields naming each particle across a run's snapshots (matched as the volume fields are):
+#: PySPH's ``gid``, DualSPHysics' ``Idp``, SPHinXsys' ``OriginalParticle_ID``; the first found.
+IDENTITY_FIELDS = ("gid", "Idp", "OriginalParticle_ID")
 AXES = ("x", "y", "z")
 #: A coordinate is constant over a set when its spread is at most this times the set's extent.
 CONSTANT_SPREAD = 1e-9
@@ -782,6 +785,25 @@ class FileParticles(PointSet):
         if values.ndim != 1:
             raise ParticleFileError(f"{self.path}: field {name} for {purpose} has more than one component", key=key)
         return values[info["order"]]
+
+    @cached_property
+    def identity(self) -> np.ndarray | None:
+        """Each particle's identity across the snapshots of a run (the first of ``IDENTITY_FIELDS``
+        the file has), as int64 in global order; None without one, or when it is not integers
+        that differ (``solve.warm.unique_identity`` is the same rule: kept here, particles may
+        not import solve)."""
+        info = self._read[3]
+        for name in IDENTITY_FIELDS:
+            try:
+                _, values = _field(self.path, info["raw"].fields, name)
+            except ParticleFileError:
+                continue
+            values = np.asarray(values, dtype=float)[info["order"]]
+            if values.ndim != 1 or not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+                return None
+            values = values.astype(np.int64)
+            return values if len(np.unique(values)) == len(values) else None
+        return None
 
     @property
     def n_wrapped(self) -> int:

@@ -9,6 +9,9 @@ Rooms:
 * ``preconditioners``  the explicit SPD matrices M of the preconditioner study (NumPy/SciPy);
 * ``memory``           giving freed memory back between stages;
 * ``progress``         a progress line with the time left during long iterative solves;
+* ``warm``             what a snapshot's run hands to the next of a series (``Carried``: the
+                       eigenvectors as fields, their values and tolerances) and its mapping onto
+                       the next snapshot's particles (by identity, else position), plain NumPy/SciPy;
 * ``petsc/``           everything that touches PETSc/SLEPc: the matrix and its null space,
                        connected components, the eigensolvers (SLEPc, the project's Lanczos and
                        Davidson), the extremes with their error estimates, the full spectrum and
@@ -16,6 +19,6 @@ Rooms:
 
 May import: ``sph_slepc.kernels``, ``sph_slepc.particles``, ``sph_slepc.operator``,
 ``sph_slepc.theory``.  Only ``petsc/`` imports petsc4py, slepc4py and mpi4py; ``methods``, ``plan``,
-``preconditioners``, ``memory`` and ``progress`` import without them.  Nothing here reads a case file: it is
+``preconditioners``, ``memory``, ``progress`` and ``warm`` import without them.  Nothing here reads a case file: it is
 given typed objects (``sph_slepc.config``).
 """

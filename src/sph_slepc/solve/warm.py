@@ -1,0 +1,153 @@
+"""What one snapshot's run hands to the next of a series, and its mapping onto the next
+snapshot's particles (plain NumPy/SciPy, no PETSc, no MPI).
+
+``Carried`` holds, in the snapshot's global order, each particle's identity (or None), its
+position, and per solve (``lambda_min``, ``lambda_max``) the converged Ritz vectors as fields
+p = V^-½ y (y the eigenvector of the symmetrised S = V^½ (−L) V^-½ with per-particle volumes,
+docs/theory.md §8; y itself for uniform volumes; 0 on removed rows), their Ritz values, and the
+residual tolerance the solve ended with.  Fields, not vectors of S, are what carries over: the
+next snapshot's vector is V'^½ p at its own particles (``start_vectors``).
+
+The mapping (``previous_index``): a particle of the next snapshot takes the value of the previous
+particle with the same identity (PySPH ``gid``, DualSPHysics ``Idp``, SPHinXsys particle ids:
+``particles.IDENTITY_FIELDS``); one without (no identity in either file, or a new particle: inflow)
+takes the value of the nearest previous particle (a k-d tree, minimum image in a periodic box),
+so the two snapshots may have different N.  The start is only a guess: every value and residual
+is still the next snapshot's own matrix's.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Carried:
+    """A run's state for the next snapshot; every array in the run's global order, the same on
+    every rank.  ``fields[name]``: (N, k) columns nearest the end first; ``values[name]``: their
+    Ritz values; ``residual_tols[name]``: the relative residual tolerance the solve ended with."""
+
+    positions: np.ndarray
+    box: np.ndarray | None = None
+    identity: np.ndarray | None = None
+    fields: dict = field(default_factory=dict)
+    values: dict = field(default_factory=dict)
+    residual_tols: dict = field(default_factory=dict)
+    methods: dict = field(default_factory=dict)
+    relative_errors: dict = field(default_factory=dict)
+
+    @property
+    def n_particles(self) -> int:
+        return len(self.positions)
+
+
+@dataclass
+class Mapping:
+    """For each particle of the next snapshot, the previous particle it takes its values from
+    (``index``); ``by_identity`` of them matched by identity, the others by position."""
+
+    index: np.ndarray
+    by_identity: int
+    by_position: int
+    max_distance: float  # the largest distance of a particle matched by position (0: none)
+
+    def describe(self, spacing: float) -> str:
+        line = f"{self.by_identity} particles matched by identity, {self.by_position} by position"
+        if self.by_position:
+            line += f" (nearest previous particle, at most {self.max_distance / spacing:.3g} δr away)"
+        return line
+
+
+def unique_identity(identity) -> np.ndarray | None:
+    """``identity`` as int64 when every value is a finite integer and no two are equal, else None
+    (a file whose id field is not one cannot be matched by it)."""
+    if identity is None:
+        return None
+    values = np.asarray(identity)
+    if values.ndim != 1 or not np.issubdtype(values.dtype, np.number):
+        return None
+    if not np.issubdtype(values.dtype, np.integer):
+        if not np.all(np.isfinite(values)) or np.any(values != np.round(values)):
+            return None
+    values = values.astype(np.int64)
+    if len(np.unique(values)) != len(values):
+        return None
+    return values
+
+
+def _nearest(previous: np.ndarray, points: np.ndarray, box) -> tuple[np.ndarray, np.ndarray]:
+    """(index of the nearest previous point, distance) for each of ``points`` (minimum image in
+    the periodic ``box``)."""
+    from scipy.spatial import cKDTree
+
+    if box is not None:
+        box = np.asarray(box, dtype=float)
+        tree = cKDTree(np.mod(previous, box), boxsize=box)
+        distance, index = tree.query(np.mod(points, box))
+    else:
+        distance, index = cKDTree(previous).query(points)
+    return np.asarray(index, dtype=np.int64), np.asarray(distance, dtype=float)
+
+
+def previous_index(carried: Carried, positions: np.ndarray, identity=None, box=None) -> Mapping:
+    """The previous particle of each of the next snapshot's particles (``positions``, its global
+    order; ``identity`` or None; ``box``: its periodic box or None): by identity where both
+    snapshots have one and the previous has the particle's, else the nearest previous one."""
+    positions = np.asarray(positions, dtype=float)
+    n = len(positions)
+    index = np.full(n, -1, dtype=np.int64)
+    old, new = unique_identity(carried.identity), unique_identity(identity)
+    if old is not None and new is not None and len(old):
+        order = np.argsort(old, kind="stable")
+        where = np.clip(np.searchsorted(old[order], new), 0, len(old) - 1)
+        found = old[order][where] == new
+        index[found] = order[where[found]]
+    missing = index < 0
+    distance = 0.0
+    if missing.any():
+        same_box = (box is not None and carried.box is not None
+                    and np.array_equal(np.asarray(box, float), np.asarray(carried.box, float)))
+        near, d = _nearest(carried.positions, positions[missing], box if same_box else None)
+        index[missing] = near
+        distance = float(d.max())
+    by_position = int(missing.sum())
+    return Mapping(index, n - by_position, by_position, distance)
+
+
+def fields_of(vectors: np.ndarray, kept: np.ndarray | None, weights: np.ndarray | None) -> np.ndarray:
+    """The (N, k) fields p = V^-½ y of the (n_kept, k) vectors ``vectors`` of the operator's rows
+    in global order, 0 on the removed particles (``kept``: mask of those not removed, or None
+    for all), ``weights`` V^½ of every particle (or None: uniform volumes, p = y)."""
+    vectors = np.asarray(vectors, dtype=float).reshape(len(vectors), -1)
+    if kept is None:
+        full = vectors.copy()
+    else:
+        full = np.zeros((len(kept), vectors.shape[1]))
+        full[np.asarray(kept, dtype=bool)] = vectors
+    if weights is not None:
+        full /= np.asarray(weights, dtype=float)[:, None]
+    return full
+
+
+def start_vectors(carried: Carried, name: str, mapping: Mapping, rows: np.ndarray,
+                  weights: np.ndarray | None) -> np.ndarray | None:
+    """The (len(rows), k) start of solve ``name`` at the next snapshot's particles ``rows`` (global
+    indices, e.g. a rank's kept rows): the mapped fields times V'^½ there (``weights``, or None for
+    uniform volumes); None when nothing of that solve was carried."""
+    fields = carried.fields.get(name)
+    if fields is None or fields.shape[1] == 0:
+        return None
+    out = fields[mapping.index[np.asarray(rows, dtype=np.int64)]]
+    if weights is not None:
+        out = out * np.asarray(weights, dtype=float)[:, None]
+    return np.ascontiguousarray(out)
+
+
+def combined(columns: np.ndarray) -> np.ndarray:
+    """One start vector holding every column with equal weight (the columns are mapped unit
+    eigenvectors, of about unit norm): their sum, for a Krylov solve that starts from one vector."""
+    return np.asarray(columns, dtype=float).sum(axis=1)
+
+
+__all__ = ["Carried", "Mapping", "combined", "fields_of", "previous_index", "start_vectors", "unique_identity"]

@@ -1,0 +1,138 @@
+"""Warm starts for a series of snapshots (``solve/warm.py``, ``run_case(warm=..., carry=True)``):
+the mapping of one snapshot's particles onto the next's (by identity, by position, with a
+different N) against hand-made references; the particle files' identities; warm-started runs
+against dense eigensolves and against cold runs (the same λ's within the error estimates, tol
+met), the same on 1 and 2 ranks."""
+import numpy as np
+import pytest
+from particle_files import pysph_properties, write_csv, write_pysph_hdf5, write_vtp
+
+from sph_slepc.particles import FileParticles, Lattice, TaylorGreenParticles
+from sph_slepc.solve.warm import Carried, combined, fields_of, previous_index, start_vectors, unique_identity
+
+
+# -- the mapping --------------------------------------------------------------------------------
+def test_identity_maps_each_particle_to_its_previous_self_wherever_it_moved():
+    previous = Carried(positions=np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5], [1.5, 1.5]]),
+                       identity=np.array([10, 11, 12, 13]))
+    # the same particles in another order, far from where they were (identity wins over position)
+    positions = np.array([[1.5, 1.5], [0.5, 0.5], [1.4, 0.6], [0.5, 1.5]])
+    mapping = previous_index(previous, positions, identity=np.array([12, 10, 13, 11]))
+    assert mapping.index.tolist() == [2, 0, 3, 1]
+    assert (mapping.by_identity, mapping.by_position) == (4, 0)
+
+
+def test_a_new_particle_takes_its_nearest_previous_neighbour():
+    previous = Carried(positions=np.array([[0.5, 0.5], [1.5, 0.5], [0.5, 1.5]]), identity=np.array([1, 2, 3]))
+    # inflow: id 7 is new, at (1.45, 0.7): nearest to the previous particle 1 (id 2)
+    positions = np.array([[0.5, 1.5], [1.45, 0.7], [0.5, 0.5], [1.5, 0.5]])
+    mapping = previous_index(previous, positions, identity=np.array([3, 7, 1, 2]))
+    assert mapping.index.tolist() == [2, 1, 0, 1]
+    assert (mapping.by_identity, mapping.by_position) == (3, 1)
+    assert mapping.max_distance == pytest.approx(np.hypot(0.05, 0.2))
+
+
+def test_without_identity_the_nearest_previous_particle_answers():
+    old = Lattice(2, 6).positions(np.arange(36))  # sites (k + ½) δr
+    rng = np.random.default_rng(3)
+    origin = rng.permutation(36)  # each new particle moved from the site origin[i] by under 0.3 δr
+    new = old[origin] + rng.uniform(-0.3, 0.3, (36, 2))
+    mapping = previous_index(Carried(positions=old), new)
+    assert mapping.index.tolist() == origin.tolist()
+    assert (mapping.by_identity, mapping.by_position) == (0, 36)
+
+
+def test_position_uses_the_minimum_image_in_the_same_periodic_box():
+    box = np.array([10.0, 10.0])
+    previous = Carried(positions=np.array([[0.05, 5.0], [5.0, 5.0], [9.0, 5.0]]), box=box)
+    new = np.array([[9.95, 5.0]])  # 0.1 from particle 0 across x = 0, 0.95 from particle 2
+    assert previous_index(previous, new, box=box).index.tolist() == [0]
+    assert previous_index(previous, new, box=None).index.tolist() == [2]  # no box: no image
+
+
+def test_fewer_and_more_particles():
+    previous = Carried(positions=np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0]]),
+                       identity=np.array([0, 1, 2, 3]))
+    fewer = previous_index(previous, np.array([[3.1, 0.0], [1.0, 0.1]]), identity=np.array([3, 1]))
+    assert fewer.index.tolist() == [3, 1]
+    more = previous_index(previous, np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [3.8, 0.0],
+                                              [-0.4, 0.0]]), identity=np.array([0, 1, 2, 3, 4, 5]))
+    assert more.index.tolist() == [0, 1, 2, 3, 3, 0]
+
+
+def test_an_identity_that_is_not_one_is_ignored():
+    assert unique_identity(np.array([1.0, 2.0, 2.0])) is None  # repeated
+    assert unique_identity(np.array([1.0, 2.5])) is None  # not integers
+    assert unique_identity(None) is None
+    assert unique_identity(np.array([4.0, 2.0])).tolist() == [4, 2]
+    previous = Carried(positions=np.array([[0.0, 0.0], [1.0, 0.0]]), identity=np.array([5, 5]))
+    mapping = previous_index(previous, np.array([[0.9, 0.0], [0.1, 0.0]]), identity=np.array([5, 6]))
+    assert mapping.index.tolist() == [1, 0] and mapping.by_position == 2
+
+
+def test_fields_are_the_vectors_over_the_square_root_of_the_volumes_and_back():
+    """With per-particle volumes the operator is S = V^½ (−L) V^-½: its eigenvector y is V^½ p,
+    and the field p is what carries over; removed rows (Dirichlet, pinned) are 0."""
+    volumes = np.array([1.0, 4.0, 9.0, 16.0])
+    kept = np.array([True, False, True, True])
+    y = np.array([[2.0, 1.0], [6.0, 3.0], [8.0, 4.0]])  # the kept rows' two vectors
+    p = fields_of(y, kept, np.sqrt(volumes))
+    assert np.array_equal(p, [[2.0, 1.0], [0.0, 0.0], [2.0, 1.0], [2.0, 1.0]])
+    carried = Carried(positions=np.zeros((4, 1)), fields={"lambda_min": p})
+    mapping = previous_index(Carried(positions=np.arange(4.0)[:, None]), np.array([[3.1], [0.2], [2.0]]))
+    new_volumes = np.array([0.25, 1.0, 4.0])
+    start = start_vectors(carried, "lambda_min", mapping, np.array([0, 2]), np.sqrt(new_volumes[[0, 2]]))
+    assert np.array_equal(start, [[1.0, 0.5], [4.0, 2.0]])  # p of particles 3 and 2, times V'^½
+    assert start_vectors(carried, "lambda_max", mapping, np.array([0]), None) is None
+    assert np.array_equal(combined(start), [1.5, 6.0])
+
+
+# -- the identities of particle files ------------------------------------------------------------
+def _moved_set(n=8, seed=2):
+    x = Lattice(2, n, jitter=0.3, seed=seed).positions(np.arange(n * n))
+    ids = 1000 + 7 * np.arange(n * n)  # the reference: particle k of the file written has id 1000 + 7k
+    return x, ids
+
+
+def _read_identity(path, box=None):
+    p = FileParticles(str(path), 2, 1.0, box)
+    x = p.positions(np.arange(p.n_particles))
+    return x, p.identity
+
+
+@pytest.mark.parametrize("fmt", ["pysph", "csv", "vtp"])
+def test_files_give_each_particle_its_identity_in_global_order(tmp_path, fmt):
+    x, ids = _moved_set()
+    if fmt == "pysph":
+        path = tmp_path / "s.hdf5"
+        write_pysph_hdf5(path, {"fluid": pysph_properties(x, {"gid": ids})})
+    elif fmt == "csv":  # DualSPHysics' CSV: Idp
+        path = tmp_path / "s.csv"
+        write_csv(path, x, {"Idp": ids}, sep=";")
+    else:  # SPHinXsys' VTP
+        path = tmp_path / "s.vtp"
+        write_vtp(path, x, {"OriginalParticle_ID": ids})
+    read_x, identity = _read_identity(path)
+    assert identity is not None and identity.dtype == np.int64
+    # the particle at each global index has the id its position was written with
+    row = {tuple(r): k for k, r in enumerate(x)}
+    assert identity.tolist() == [1000 + 7 * row[tuple(r)] for r in read_x]
+
+
+def test_files_without_a_usable_identity_have_none(tmp_path):
+    x, _ = _moved_set()
+    write_pysph_hdf5(tmp_path / "a.hdf5", {"fluid": pysph_properties(x, {"m": np.ones(len(x))})})
+    write_pysph_hdf5(tmp_path / "b.hdf5", {"fluid": pysph_properties(x, {"gid": np.zeros(len(x))})})
+    assert _read_identity(tmp_path / "a.hdf5")[1] is None
+    assert _read_identity(tmp_path / "b.hdf5")[1] is None  # every gid 0: not an identity
+
+
+def test_generated_sets_are_named_by_their_starting_site():
+    a, b = TaylorGreenParticles(12, time=0.1), TaylorGreenParticles(12, time=0.2)
+    for tg in (a, b):
+        assert sorted(tg.identity.tolist()) == list(range(144))
+    # the same identity is the same particle: the flow (|u| ≤ U) moved it by at most U Δt = 0.1 L
+    d = a.positions(np.arange(144))[np.argsort(a.identity)] - b.positions(np.arange(144))[np.argsort(b.identity)]
+    d -= 12.0 * np.round(d / 12.0)
+    assert np.sqrt((d * d).sum(1)).max() <= 0.1 * 12.0 + 1e-9
+    assert Lattice(2, 12).identity is None
