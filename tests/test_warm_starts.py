@@ -136,3 +136,118 @@ def test_generated_sets_are_named_by_their_starting_site():
     d -= 12.0 * np.round(d / 12.0)
     assert np.sqrt((d * d).sum(1)).max() <= 0.1 * 12.0 + 1e-9
     assert Lattice(2, 12).identity is None
+
+
+# -- warm-started runs against dense eigensolves -------------------------------------------------
+N_TG = 20
+TOL = 1e-8
+
+
+def _snapshot(folder, k, t, write_gid=True, volumes=False, drop=0):
+    """A Taylor–Green snapshot at time t (N_TG² particles, the last ``drop`` of them by identity left
+    out: outflow) as a PySPH file in a shuffled order, with gid, and with masses and densities
+    (per-particle volumes m/ρ) when asked; its case file's data."""
+    tg = TaylorGreenParticles(N_TG, time=t)
+    x, ids = tg.positions(np.arange(tg.n_particles)), tg.identity
+    keep = ids < N_TG**2 - drop
+    x, ids = x[keep], ids[keep]
+    order = np.random.default_rng(k).permutation(len(x))
+    x, ids = x[order], ids[order]
+    fields = {"gid": ids} if write_gid else {}
+    if volumes:  # a smooth density, the same function of position at every time
+        rho = 1000.0 * (1.0 + 0.1 * np.sin(2 * np.pi * x[:, 0] / N_TG) * np.cos(2 * np.pi * x[:, 1] / N_TG))
+        fields.update(m=np.full(len(x), 1000.0), rho=rho)
+    path = folder / f"snap{k}.hdf5"
+    write_pysph_hdf5(path, {"fluid": pysph_properties(x, fields)})
+    return {"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0,
+                          "box": [float(N_TG), float(N_TG)], "volumes": "m/rho" if volumes else "uniform"},
+            "solve": {"tol": TOL}, "output": {"file": str(folder / f"r{k}.h5"), "plots": False}}
+
+
+def _dense_extremes(case):
+    """λ_min (past the null vector) and λ_max of the dense matrix the case solves (all pairs)."""
+    from particle_files import dense_symmetrised
+
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.operator.reference import dense_minus_laplacian
+
+    p = case.particles
+    kernel = make_kernel(case.kernel.name, 2, case.kernel.h_over_dr, p.spacing)
+    x = p.positions(np.arange(p.n_particles))
+    if p.uniform_volume is None:
+        a = dense_symmetrised(kernel, x, p.volumes(np.arange(p.n_particles)), p.box)[1]
+    else:
+        a = dense_minus_laplacian(kernel, x, p.volume, p.box)
+    values = np.linalg.eigvalsh(a)
+    return values[1], values[-1]
+
+
+def _check_against_dense(results, case):
+    lam_min, lam_max = _dense_extremes(case)
+    for name, exact in (("lambda_min", lam_min), ("lambda_max", lam_max)):
+        s = results.solves[name]
+        assert s["relative_error_estimate"] <= TOL
+        assert abs(s["value"] - exact) <= s["error_estimate"] + 64 * np.finfo(float).eps * lam_max, name
+
+
+def _same_on_every_rank(comm, carried):
+    digest = [carried.positions.sum(), *(f.sum() for f in carried.fields.values()), *carried.values.values()]
+    assert all(np.array_equal(d, digest) for d in comm.allgather(digest))
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    path = tmp_path_factory.mktemp("warm") if comm.rank == 0 else None
+    import pathlib
+
+    return pathlib.Path(comm.bcast(str(path) if path else None, root=0))
+
+
+@pytest.mark.parametrize("lambda_min_method", ["davidson-hypre", "krylovschur"])
+def test_a_warm_run_by_identity_meets_tol_against_dense(comm, write_case, folder, lambda_min_method):
+    from sph_slepc.config import load_case
+    from sph_slepc.pipeline import run_case
+
+    data = []
+    if comm.rank == 0:
+        data = [_snapshot(folder, 10 * k + len(lambda_min_method), 0.5 + 0.01 * k) for k in range(3)]
+    data = comm.bcast(data, root=0)
+    previous = None
+    for k, d in enumerate(data):
+        d["solve"]["lambda_min_method"] = lambda_min_method
+        case = load_case(write_case(d))
+        results = run_case(case, comm, quiet=True, warm=previous, carry=True)
+        assert ("warm_start" in results.timings) == (k > 0)
+        _check_against_dense(results, case)
+        _same_on_every_rank(comm, results.carried)
+        previous = results.carried
+        assert previous.fields["lambda_min"].shape[0] == case.particles.n_particles
+        if lambda_min_method == "davidson-hypre":  # the lowest shell's 4 and the loose fifth
+            assert previous.fields["lambda_min"].shape[1] == 5
+
+
+def test_a_warm_run_by_position_with_volumes_and_outflow_meets_tol_against_dense(comm, write_case, folder):
+    """No gid (every particle mapped to its nearest previous one), per-particle volumes (S, the
+    fields carried as V^-½ y), and 25 particles fewer in the second snapshot."""
+    from sph_slepc.config import load_case
+    from sph_slepc.pipeline import run_case
+
+    data = []
+    if comm.rank == 0:
+        data = [_snapshot(folder, 100 + k, 0.5 + 0.01 * k, write_gid=False, volumes=True, drop=25 * k)
+                for k in range(2)]
+    data = comm.bcast(data, root=0)
+    cases = [load_case(write_case(d)) for d in data]
+    first = run_case(cases[0], comm, quiet=True, carry=True)
+    assert first.carried.identity is None
+    warm = run_case(cases[1], comm, quiet=True, warm=first.carried)
+    assert cases[1].particles.n_particles == N_TG**2 - 25 and "warm_start" in warm.timings
+    assert warm.carried is None and "carry" not in warm.timings  # a run that hands nothing on pays nothing
+    _check_against_dense(warm, cases[1])
+    cold = run_case(cases[1], comm, quiet=True)
+    for name in ("lambda_min", "lambda_max"):  # the same λ within the two estimates
+        a, b = warm.solves[name], cold.solves[name]
+        assert abs(a["value"] - b["value"]) <= a["error_estimate"] + b["error_estimate"]

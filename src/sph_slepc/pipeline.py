@@ -26,6 +26,7 @@ from .output.results import Results
 from .particles import ownership_range
 from .solve.memory import release_freed_memory
 from .solve.methods import (
+    DAVIDSON,
     MIN_KEPT_DIAGONAL,
     PRECONDITIONED,
     STARTED_FROM_BOX_MODES,
@@ -45,6 +46,7 @@ from .solve.petsc.matrix import constant_vector, create_matrix, indicator_vector
 from .solve.petsc.spectrum import gershgorin_upper, kpm_density
 from .solve.petsc.starts import box_faces, box_of_unknowns, starting_modes
 from .solve.progress import PROGRESS_SECONDS
+from .solve.warm import Carried, Mapping, combined, fields_of, previous_index, start_vectors
 
 
 #: A user's matrix is taken as symmetric when ‖A − Aᵀ‖_F ≤ this × ‖A‖_F.
@@ -97,6 +99,11 @@ class _Run:
     n_walls: int = -1  # extrapolated walls: the wall particles (-1: none counted)
     n_walls_used: int = -1  # those with a fluid particle within their support
     results: Results | None = None
+    warm: Carried | None = None  # what the previous snapshot's run handed on (None: a cold run)
+    carry: bool = False  # hand this run's state on (results.carried)
+    starts: dict = field(default_factory=dict)  # name -> the warm start at the own kept rows, (n, k)
+    mapping_said: str = ""
+    spaces: dict | None = None  # name -> the converged Ritz vectors, when carried
 
     @property
     def symmetric(self) -> bool:
@@ -264,8 +271,8 @@ def _extremes(run: _Run) -> None:
         return _nonsymmetric_extremes(run)
     case, say, particles = run.case, run.say, run.particles
     method, top = run.method, lambda_max_method(case)
-    initial = {}
-    if method in STARTED_FROM_BOX_MODES:
+    initial = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
+    if method in STARTED_FROM_BOX_MODES and "lambda_min" not in initial:
         weights = run.null_weights
         kept_weights = None if weights is None else (weights if run.removed is None else weights[~run.removed])
         initial["lambda_min"] = starting_modes(case, run.operator, run.unknowns, kept_weights, run.comm)
@@ -279,6 +286,7 @@ def _extremes(run: _Run) -> None:
              "lambda_max": case.solve.lambda_max_nev or lambda_max_nev(particles)},
         log=say, initial=initial, preconditioner_mat=run.pc_mat,
         residual_bound=() if particles.is_lattice else ("lambda_max",), progress_seconds=run.progress_seconds,
+        spaces=run.spaces, first_residual_tol=None if run.warm is None else run.warm.residual_tols,
     )
     if run.pc_mat is not None:
         run.pc_mat.destroy()  # freed by solve_extremes before λ_max, unless λ_min was dense
@@ -287,6 +295,81 @@ def _extremes(run: _Run) -> None:
             solves["lambda_min"].pc_matrix_radius = run.radius
             solves["lambda_min"].pc_matrix_nnz = run.pc_nnz
     _store_extremes(run, solves)
+
+
+def _kept_rows(run: _Run) -> np.ndarray:
+    """The own particles whose rows the operator has (global indices)."""
+    own = np.arange(run.start, run.end)
+    return own if run.removed is None else own[~run.removed]
+
+
+def _warm_start(run: _Run) -> None:
+    """The previous snapshot's Ritz vectors at this snapshot's own kept rows (``solve/warm.py``:
+    each particle takes its previous self's value by identity, else its nearest previous
+    particle's), times V^½ with per-particle volumes."""
+    particles, rows = run.particles, _kept_rows(run)
+    identity = getattr(particles, "identity", None)
+    mapping = previous_index(run.warm, particles.positions(rows), None if identity is None else identity[rows],
+                             particles.box)
+    weights = run.null_weights
+    kept_weights = None if weights is None else (weights if run.removed is None else weights[~run.removed])
+    for name in ("lambda_min", "lambda_max"):
+        start = start_vectors(run.warm, name, mapping, np.arange(len(rows)), kept_weights)
+        if start is not None:
+            run.starts[name] = start
+    comm = run.comm
+    counts = comm.allreduce(np.array([mapping.by_identity, mapping.by_position]), op=MPI.SUM)
+    farthest = comm.allreduce(mapping.max_distance, op=MPI.MAX)
+    run.mapping_said = Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
+
+
+def _warm_initial(run: _Run, methods: dict) -> dict:
+    """{name: [Vec]} of the warm start: every carried vector for a solve that searches its whole
+    start (the Davidson methods: the previous lowest shell), their sum for a Krylov–Schur solve
+    (which starts from one vector); nothing for the Lanczos run (started from its own vector)."""
+    out = {}
+    for name, start in run.starts.items():
+        method, user = methods[name], run.options
+        eps_type = user.get(f"{name}_eps_type", user.get("eps_type"))
+        if method in STARTED_FROM_BOX_MODES or eps_type in DAVIDSON:
+            columns = start.T
+        elif method == "krylovschur" or eps_type is not None:
+            columns = [combined(start)]
+        else:
+            continue
+        out[name] = []
+        for column in columns:
+            v = run.operator.createVecRight()
+            v.setArray(np.ascontiguousarray(column))
+            out[name].append(v)
+    run.starts = {}
+    return out
+
+
+def _carry(run: _Run) -> None:
+    """What the next snapshot starts from (``results.carried``, the same on every rank): the
+    converged Ritz vectors of each solve as fields in global order (``warm.fields_of``), the
+    positions, identities and each solve's value, last residual tolerance and method."""
+    comm, particles, solves = run.comm, run.particles, run.results.solves
+    n = particles.n_particles
+    kept = None if run.removed is None else np.concatenate(comm.allgather(~run.removed))
+    weights = None if run.null_weights is None else np.concatenate(comm.allgather(run.null_weights))
+    identity = getattr(particles, "identity", None)
+    carried = Carried(positions=particles.positions(np.arange(n)), box=particles.box,
+                      identity=None if identity is None else np.asarray(identity))
+    for name, space in (run.spaces or {}).items():
+        local = np.column_stack([v.getArray() for v in space]) if space else np.zeros((run.end - run.start, 0))
+        carried.fields[name] = fields_of(np.concatenate(comm.allgather(local)), kept, weights)
+        for v in space:
+            v.destroy()
+    run.spaces = {}
+    for name in ("lambda_min", "lambda_max"):
+        s = solves.get(name, {})
+        carried.values[name] = s.get("value", np.nan)
+        carried.residual_tols[name] = s.get("residual_tol", np.nan)
+        carried.methods[name] = s.get("method", "")
+        carried.relative_errors[name] = s.get("relative_error_estimate", np.nan)
+    run.results.carried = carried
 
 
 def _nonsymmetric_extremes(run: _Run) -> None:
@@ -411,6 +494,12 @@ def _has_theory(case: Case) -> bool:
     return p.is_perfect_periodic_lattice or not p.periodic
 
 
+def _warm_solves(run: _Run) -> bool:
+    """Whether the run's extremes are the symmetric solves a warm start applies to (an assembled
+    particle set's: a user's matrix has no positions to map)."""
+    return run.case.solve.extremes and run.symmetric and run.operator is not None and not _is_matrix(run)
+
+
 def _is_matrix(run: _Run) -> bool:
     return getattr(run.particles, "is_matrix", False)
 
@@ -464,6 +553,8 @@ REPORTS = {
                               f"(the other {run.n_walls - run.n_walls_used} couple to nothing and are left out); "
                               f"rows with the walls' Shepard pressures in {run.timings['wall_rows']:.3f} s"),
     "matrix": _said_matrix,
+    "warm_start": lambda run: (f"  warm start from the previous snapshot ({run.warm.n_particles} particles): "
+                               f"{run.mapping_said}, in {run.timings['warm_start']:.3f} s"),
     "extremes": _said_extremes,
     "spectrum": _said_spectrum,
     "density": _said_density,
@@ -603,7 +694,8 @@ def _add_exact_theory(results: Results, kernel, summary: dict, modes, label: str
 
 def _free(run: _Run) -> None:
     """Destroy what the run made (each object once)."""
-    vectors = [*run.vectors.values(), *run.null_space, *run.deflation]
+    vectors = [*run.vectors.values(), *run.null_space, *run.deflation,
+               *(v for space in (run.spaces or {}).values() for v in space)]
     for v in {id(v): v for v in vectors}.values():
         v.destroy()
     for m in {id(m): m for m in (run.operator, run.mat, run.pc_mat) if m is not None}.values():
@@ -626,7 +718,10 @@ STAGES = (
     ("reduction", _reduction,
      lambda r: r.mat is not None and (r.case.surface.dirichlet or r.case.solve.constant_mode == "pin"),
      "no particle pinned or removed"),
+    ("warm_start", _warm_start, lambda r: r.warm is not None and _warm_solves(r),
+     "a cold run (no previous snapshot), or no symmetric extremes solved"),
     ("extremes", _extremes, lambda r: r.case.solve.extremes, "solve.extremes is false"),
+    ("carry", _carry, lambda r: r.carry and _warm_solves(r), "nothing handed on (carry is false)"),
     ("preconditioned", _preconditioned, lambda r: bool(r.case.solve.preconditioners), "no solve.preconditioners"),
     ("spectrum", _spectrum, lambda r: r.case.solve.spectrum == "full", "solve.spectrum is not full"),
     ("density", _density, lambda r: r.case.solve.spectrum == "density", "solve.spectrum is not density"),
@@ -637,15 +732,20 @@ STAGES = (
 
 
 def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quiet: bool = False,
-             progress_seconds: float | None = PROGRESS_SECONDS) -> Results:
+             progress_seconds: float | None = PROGRESS_SECONDS, warm: Carried | None = None,
+             carry: bool = False) -> Results:
     """Run ``case`` on ``comm``: the ``STAGES`` it needs, in order.  ``petsc_options``
     (``{'eps_tol': '1e-8', ...}``) are the user's solver options, overriding the case file (plain:
     every solve; prefixed: one solve); long solves print a progress line every
-    ``progress_seconds`` (None: never)."""
+    ``progress_seconds`` (None: never).  A series of snapshots: ``warm`` (the previous run's
+    ``results.carried``) starts the extremes' solves from its eigenvectors, mapped onto this
+    snapshot's particles (``solve/warm.py``; every value and residual is still this snapshot's
+    matrix's); with ``carry`` this run's are gathered into ``results.carried`` (on every rank)
+    for the next one, else that is None and costs nothing."""
     particles = case.particles
     run = _Run(case, comm, dict(petsc_options or {}), Reporter(comm, quiet),
                make_kernel(case.kernel.name, max(particles.dim, 1), case.kernel.h_over_dr, particles.spacing),
-               progress_seconds)
+               progress_seconds, warm=warm, carry=carry, spaces={} if carry else None)
     run.start, run.end = ownership_range(particles.n_particles, comm.rank, comm.size)
     _announce(run)
     skipped = []

@@ -68,6 +68,7 @@ class Results:
     timings: dict = field(default_factory=dict)  # stage -> seconds (max over ranks)
     preconditioned: dict = field(default_factory=dict)  # name -> PreconditionedResult.as_dict()
     versions: dict = field(default_factory=dict)
+    carried: object = None  # what a series' next snapshot starts from (solve.warm.Carried; not written)
 
 
 def _attr(value):

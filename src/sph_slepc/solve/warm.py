@@ -132,9 +132,13 @@ def fields_of(vectors: np.ndarray, kept: np.ndarray | None, weights: np.ndarray 
 
 def start_vectors(carried: Carried, name: str, mapping: Mapping, rows: np.ndarray,
                   weights: np.ndarray | None) -> np.ndarray | None:
-    """The (len(rows), k) start of solve ``name`` at the next snapshot's particles ``rows`` (global
-    indices, e.g. a rank's kept rows): the mapped fields times V'^½ there (``weights``, or None for
-    uniform volumes); None when nothing of that solve was carried."""
+    """The (len(rows), k) start of solve ``name`` at the next snapshot's particles ``rows`` (indices
+    into ``mapping.index``, e.g. a rank's kept rows): the mapped fields times V'^½ there
+    (``weights``, or None for uniform volumes); None when nothing of that solve was carried.
+    With ``basis`` = (B_old at every previous particle, B_new at ``rows``), smooth functions of
+    position (the box's lowest modes), a field is split into its smooth part B C (``smooth_part``),
+    evaluated at the new positions, and the rest, mapped: a particle that moved by δx keeps its
+    own share of the rough part while the smooth part is not shifted by ∇p·δx."""
     fields = carried.fields.get(name)
     if fields is None or fields.shape[1] == 0:
         return None

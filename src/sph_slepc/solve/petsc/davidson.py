@@ -34,7 +34,7 @@ def _fill_vector(like: PETSc.Vec) -> PETSc.Vec:
 def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: float, deflation=(),
                       initial=(), ncv: int = 12, max_it: int = MAX_IT, loose_last: float | None = None,
                       error_wanted: float | None = None, space: list | None = None, name: str = "lambda_min",
-                      progress=None):
+                      progress=None, loose: list | None = None):
     """(EigenSolve, unit eigenvector) of the smallest eigenvalue of ``mat`` orthogonal to the
     ``deflation`` vectors, the ``nev`` lowest Ritz pairs converged to the relative residual
     ‖A y − θ y‖/|θ| ≤ ``residual_tol``, started from the span of ``initial`` (not consumed);
@@ -43,7 +43,8 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
     ``eigen.solve_extreme``'s do (the last of the nev values is only the gap of the first's
     estimate; with ``error_wanted`` alone the residual tolerance follows the nearest gap; the
     rules themselves are ``eigen.cluster_estimate_met`` and ``eigen.gap_following_tolerance``).  The
-    other converged Ritz vectors are appended to ``space`` if given; ``progress(step, relative
+    other converged Ritz vectors are appended to ``space`` if given, the loose last one (stopped by
+    ``loose_last``) to ``loose`` if given (a warm start's, not a converged pair); ``progress(step, relative
     residual)`` (``solve/progress.py``) is told the first unconverged pair's every step.  Raises
     NotConvergedError after ``max_it`` steps."""
     comm = mat.getComm()
@@ -192,6 +193,10 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
         if reason == "CONVERGED_USER":
             solve.next_value = float(theta[nev - 1])
             solve.next_relative_residual = float(relative[nev - 1])
+            if loose is not None:
+                y = template.duplicate()
+                V.multVec(1.0, 0.0, y, Y[:, nev - 1])
+                loose.append(y)
         return solve, x
     finally:
         for obj in (*bases, template, work, residual, correction):

@@ -99,7 +99,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                    user_options: dict | None = None, vectors: bool = False, max_steps: int = 100000,
                    nev: dict | None = None, log=None, initial: dict | None = None,
                    preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = (),
-                   progress_seconds: float | None = None):
+                   progress_seconds: float | None = None, spaces: dict | None = None,
+                   first_residual_tol: dict | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and
     {name: unit eigenvector} when ``vectors``.  Raises NotConvergedError (SLEPc's reason, or
@@ -110,7 +111,12 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     instead of ``mat``.  The SLEPc ends named in ``residual_bound`` are certified by the residual
     alone (estimate ‖r‖, no ‖r‖²/gap: for sets whose top may hold near-degenerate values that the
     solve has not resolved, docs/solvers.md §3).  With ``progress_seconds``, the iterative solves
-    print a progress line through ``log`` at most that often (``solve/progress.py``)."""
+    print a progress line through ``log`` at most that often (``solve/progress.py``).  With
+    ``spaces`` (a dict) each SLEPc or Davidson end leaves there its converged Ritz vectors, nearest
+    the end first (the caller destroys them: what a warm start of the next snapshot is made of,
+    ``solve/warm.py``); ``first_residual_tol`` ({name: relative residual}) starts an end's repeats
+    at that tolerance when it is tighter than sqrt(tol/(2 nev)) (the one a previous snapshot's
+    solve ended with: the repeats it took are not taken again; the estimate still decides)."""
     user = dict(user_options or {})
     log = log or (lambda message: None)
     initial = dict(initial or {})
@@ -163,11 +169,15 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
+        space = None if spaces is None else []
         out[name], vector = _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted, user,
                                                log, initial.pop(name, []),
                                                preconditioner_mat if name == "lambda_min" else None,
-                                               trust_gap=name not in residual_bound, progress_seconds=progress_seconds)
+                                               trust_gap=name not in residual_bound, progress_seconds=progress_seconds,
+                                               space=space, first_tol=(first_residual_tol or {}).get(name))
         out[name].seconds = time.perf_counter() - t0
+        if spaces is not None:
+            spaces[name] = [vector.copy(), *space]
         if vectors:
             vecs[name] = vector
         else:
@@ -254,18 +264,21 @@ def _residual(mat, x, value) -> float:
 
 
 def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True,
-                       progress_seconds=None):
+                       progress_seconds=None, space=None, first_tol=None):
     """One solve (SLEPc's, or the project's Davidson) to the relative error ``tol``: the ``nev``
     eigenvalues nearest the end (enough to hold the near-degenerate cluster that a lattice's
     lowest shell becomes under disorder), residual tolerance sqrt(tol/(2 nev)), the error
     estimate of ``kato_temple_estimate``, and repeats with a tighter residual while it misses ``tol``; the
     preconditioner (gd-*, davidson-*), built from ``pmat`` if given, is set up once for all the
     repeats.  Without ``trust_gap`` the estimate is the residual ‖r‖ itself and the residual
-    tolerance starts at ``tol``."""
+    tolerance starts at ``tol``; ``first_tol``, if tighter, is where it starts instead.  The
+    other converged Ritz vectors are appended to ``space`` if given (else destroyed)."""
     # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
     # residual below a few ε‖A‖ is reached
     floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
     residual_tol = max(math.sqrt(tol / (2.0 * nev)) if trust_gap else tol, 1e-15)
+    if first_tol is not None and np.isfinite(first_tol):
+        residual_tol = max(min(residual_tol, float(first_tol)), 1e-15)
     for key in (f"{name}_eps_tol", "eps_tol"):
         if key in user:
             try:
@@ -288,7 +301,7 @@ def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, 
             options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
             options["ncv"] = ncv
         return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
-                                       list(initial), pmat, trust_gap, own, progress_seconds)
+                                       list(initial), pmat, trust_gap, own, progress_seconds, space)
     finally:
         ksp.destroy()
 
@@ -328,7 +341,7 @@ def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat) -> dict
 
 
 def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp, initial,
-                            pmat=None, trust_gap=True, own=None, progress_seconds=None):
+                            pmat=None, trust_gap=True, own=None, progress_seconds=None, space=None):
     """The attempts of ``_certified_extreme``, the first started from ``initial`` (consumed), each
     other from the last one's converged vectors, all sharing the linear solver ``ksp`` (an AMG
     hierarchy is built by the first attempt only); by ``solve/petsc/davidson.py`` with the settings
@@ -344,17 +357,21 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
     user_tol = f"{name}_eps_tol" in user or "eps_tol" in user
     if own is not None and own["residual_tol"] is not None:
         residual_tol = own["residual_tol"]
-    x, others = None, []
+    x, others, loose = None, [], []
     matvecs = applications = 0
     for attempt in range(RETRIES + 1):
         start, others = ([x] + others if x is not None else initial), []
+        for y in loose:  # only the last attempt's loose last vector is kept
+            y.destroy()
+        loose = []
         stops = {"loose_last": LOOSE_LAST if whole_shell else None,
                  "error_wanted": None if user_tol or not trust_gap else tol}
         progress = Progress(log, name, "davidson" if own is not None else options.get("eps_type", "slepc"),
                             residual_tol, progress_seconds, what="relative residual")
         if own is not None:
             solve, x = davidson_smallest(mat, ksp, own["nev"], residual_tol, deflation, start, ncv=own["ncv"],
-                                         max_it=own["max_it"], space=others, name=name, progress=progress, **stops)
+                                         max_it=own["max_it"], space=others, name=name, progress=progress,
+                                         loose=loose if space is not None else None, **stops)
             matvecs += solve.matvecs + 1 + len(others)  # and the Rayleigh–Ritz below
             applications += solve.pc_applications
         else:
@@ -389,7 +406,7 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         if estimate <= target:
             break
         if attempt == RETRIES or residual_tol <= 1e-15:
-            for y in [x, *others]:
+            for y in [x, *others, *loose]:
                 y.destroy()
             raise NotConvergedError(
                 f"{name}: {solve.method} reached the relative residual {rho / abs(value):.1e} but its "
@@ -400,8 +417,11 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         # the residual that would meet tol with this estimate, with a margin
         scale = residual_scale_for(tol * abs(value), rho, estimate, gap)
         residual_tol = max(residual_tol * min(0.5 * scale, 0.25), 4.0 * floor / SLEPC_FLOOR / abs(value), 1e-15)
-    for y in others:
-        y.destroy()
+    if space is not None:  # and the loose last vector of a Davidson solve, past the converged ones
+        space.extend([*others, *loose])
+    else:
+        for y in [*others, *loose]:
+            y.destroy()
     relative = estimate / abs(value) if value else math.inf
     extreme = Extreme(
         name=name, value=value, method=solve.method, which=solve.which, tol=tol,
