@@ -277,7 +277,7 @@ def _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_sna
             _check_dimension(case, series, source)
             started_warm = warm is not None
             results = run_case(case, comm, petsc_options, quiet=not args.verbose or args.quiet,
-                               progress_seconds=args.progress, warm=warm)
+                               progress_seconds=args.progress, warm=warm, carry=not args.cold)
         except (CaseError, ParticleFileError) as exc:
             warm = None
             _failed(args, comm, series, out, i, snaps.times[i], source, "bad input", str(exc), 2, say)
