@@ -565,15 +565,16 @@ def load_case(path: str, output_override: str | None = None, snapshot: str | Non
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise CaseError(f"{path}: not valid YAML{where}") from None
-    return case_from_mapping(raw if raw is not None else {}, path, text, output_override)
+    return case_from_mapping(raw if raw is not None else {}, path, text, output_override, snapshot=snapshot)
 
 
 def case_from_mapping(raw: dict, path: str = "<python>", text: str | None = None,
-                      output_override: str | None = None, arrays=None) -> Case:
+                      output_override: str | None = None, arrays=None, snapshot: str | None = None) -> Case:
     """The ``Case`` of a case file's contents ``raw`` (the YAML as a dict), validated as
     ``load_case`` validates a file (``path`` names it in the messages; ``text``, the case as
-    written, defaults to ``raw`` as YAML).  ``arrays`` (``particles.arrays.raw_from_arrays``)
-    stands for the file of a ``kind: file`` set given as NumPy arrays (the Python API)."""
+    written, defaults to ``raw`` as YAML; ``snapshot`` as for ``load_case``).  ``arrays``
+    (``particles.arrays.raw_from_arrays``) stands for the file of a ``kind: file`` set given as
+    NumPy arrays (the Python API)."""
     if text is None:
         text = yaml.safe_dump(raw, sort_keys=False)
     top = _section(path, "", raw, SCHEMA[""])
@@ -603,7 +604,8 @@ def case_from_mapping(raw: dict, path: str = "<python>", text: str | None = None
         file_path = p["path"]
         if not os.path.isabs(file_path):
             file_path = os.path.join(os.path.dirname(os.path.abspath(path)), file_path)
-        file_path = _one_snapshot(path, p["path"], file_path, snapshot)
+        if arrays is None:
+            file_path = _one_snapshot(path, p["path"], file_path, snapshot)
         if p["box"] is not None and len(p["box"]) != p["dim"]:
             raise CaseError(f"{path}: particles.box: needs {p['dim']} lengths, one per dimension (got {len(p['box'])})")
         if p["axes"] != "auto" and len(p["axes"]) != p["dim"]:
