@@ -193,18 +193,37 @@ def test_every_snapshot_is_the_single_run_of_its_file_in_time_order(tmp_path, co
     np.testing.assert_array_equal(s["time"], [0.05, 0.10, 0.20, 0.30])
     np.testing.assert_array_equal(s["index"], [0, 1, 2, 3])
     np.testing.assert_array_equal(s["n_particles"], [100, 81, 61, 64])
-    for k, (name, ref) in enumerate(zip(order, refs)):
-        for key in ("condition_number", "lambda_min", "lambda_max"):
-            assert s[key][k] == pytest.approx(ref[key], rel=1e-12, abs=0), (name, key)
+    for k, (name, ref) in enumerate(zip(order, refs)):  # both certified to tol = 1e-10 (warm or cold)
+        for key in ("lambda_min", "lambda_max"):
+            assert s[key][k] == pytest.approx(ref[key], rel=2e-10, abs=0), (name, key)
+        assert s["condition_number"][k] == pytest.approx(ref["condition_number"], rel=4e-10, abs=0), name
     assert np.all(s["condition_number_error_estimate"] < 1e-9)
     assert np.all(s["lambda_min_error_estimate"] <= 1e-10) and np.all(s["lambda_max_error_estimate"] <= 1e-10)
     assert np.all(s["eigen_seconds"] > 0) and np.all(s["seconds"] >= s["eigen_seconds"])
-    np.testing.assert_array_equal(s["warm_started"], 0)  # run_case hands nothing on yet (carried None)
+    np.testing.assert_array_equal(s["warm_started"], [0, 1, 1, 1])  # each from the one before (N differs)
     np.testing.assert_array_equal(s["n_surface"], 0)
     for stem in ("run-kappa.png", "run-lambda.png", "run-n.png", "run.md"):
         assert (out.parent / stem).stat().st_size > 0
     report = (out.parent / "run.md").read_text()
     assert "| κ largest |" in report and "snap_3.hdf5" in report and "t = 0.05" in report
+
+
+def test_a_cold_series_is_the_single_runs_to_rounding(tmp_path, comm):
+    """--cold: every solve from scratch, so each snapshot is its single run's bits but rounding."""
+    pytest.importorskip("petsc4py")
+    write_run(tmp_path / "run")
+    out = tmp_path / "out" / "cold.h5"
+    assert run_series([series_case(tmp_path, "run"), "--output", str(out), "--cold"]) == 0
+    order = ["snap_3.hdf5", "snap_1.hdf5", "snap_2.hdf5", "snap_0.hdf5"]
+    refs = [single_run_kappa(tmp_path, comm, str(tmp_path / "run" / name)) for name in order]  # collective
+    if comm.rank != 0:
+        return
+    with h5py.File(out, "r") as f:
+        s = {key: f["series"][key][()] for key in f["series"]}
+    np.testing.assert_array_equal(s["warm_started"], 0)
+    for k, (name, ref) in enumerate(zip(order, refs)):
+        for key in ("condition_number", "lambda_min", "lambda_max"):
+            assert s[key][k] == pytest.approx(ref[key], rel=1e-12, abs=0), (name, key)
 
 
 def test_ppe_iterations_of_each_preconditioner_are_stored(tmp_path, comm):
@@ -229,18 +248,19 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_series(tmp_path, c
     write_run(tmp_path / "run")
     case = series_case(tmp_path, "run")
     whole, cut = tmp_path / "whole.h5", tmp_path / "cut.h5"
-    assert run_series([case, "--output", str(whole), "--quiet"]) == 0
+    # --cold: a resumed series starts its next snapshot cold, so only cold runs are the same bits
+    assert run_series([case, "--output", str(whole), "--quiet", "--cold"]) == 0
 
     def interrupt(index):
         raise KeyboardInterrupt  # as Ctrl-C or SIGTERM would, once the first snapshot is written
 
-    assert run_series([case, "--output", str(cut)], after_snapshot=interrupt) == 130
+    assert run_series([case, "--output", str(cut), "--cold"], after_snapshot=interrupt) == 130
     err = capsys.readouterr().err
     if comm.rank == 0:
         assert "interrupted; 1 finished snapshots kept in" in err
         with h5py.File(cut, "r") as f:
             assert [x.decode() for x in f["series/source"][()]] == ["run/snap_3.hdf5"]
-    assert run_series([case, "--output", str(cut), "--resume"]) == 0
+    assert run_series([case, "--output", str(cut), "--resume", "--cold"]) == 0
     said = capsys.readouterr().out
     if comm.rank != 0:
         return
