@@ -21,6 +21,45 @@ def parse_subcommand(parser, argv: list[str]):
         return None, (2 if stop.code else 0)
 
 
+def scan_options(argv: list[str], options: dict[str, int], set_option, unknown) -> list[str]:
+    """Walk ``argv`` (after the case file): each ``--name`` of ``options`` (name -> how many values
+    it takes, 0 or 1; ``--name=value`` too) goes to ``set_option(name, value)``; ``unknown(word)``
+    is the UsageError's text for another ``--word``; the rest are PETSc options, returned in order
+    once their syntax is checked."""
+    petsc, i = [], 0
+    while i < len(argv):
+        word, value = argv[i], None
+        if word.startswith("--"):
+            word, eq, value = word.partition("=")
+            if word not in options:
+                raise UsageError(unknown(word))
+            if options[word] and not eq:
+                if i + 1 >= len(argv):
+                    raise UsageError(f"{word} needs a value")
+                value, i = argv[i + 1], i + 1
+            elif not options[word] and eq:
+                raise UsageError(f"{word} takes no value")
+            set_option(word, value)
+        else:
+            petsc.append(word)
+        i += 1
+    split_petsc_options(petsc)  # their syntax, before any heavy work
+    return petsc
+
+
+def progress_seconds(value: str) -> float | None:
+    """``--progress``'s value: seconds (a number ≥ 0) between progress lines, or None for ``off``."""
+    if value == "off":
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        seconds = -1.0
+    if not seconds >= 0.0:
+        raise UsageError(f"--progress: seconds (a number ≥ 0) or off, not {value!r}")
+    return seconds
+
+
 def split_petsc_options(argv: list[str]) -> dict[str, str]:
     """``['-eps_tol', '1e-8', '-eps_view']`` -> ``{'eps_tol': '1e-8', 'eps_view': ''}``."""
     out, i = {}, 0

@@ -18,7 +18,7 @@ import os
 import sys
 
 from . import __version__
-from .arguments import PETSC_INPUT_ERRORS, UsageError, split_petsc_options
+from .arguments import PETSC_INPUT_ERRORS, UsageError, progress_seconds, scan_options, split_petsc_options
 from .runtime import set_environment_defaults
 
 #: The subcommands: name -> (module with ``main(argv) -> exit status``, usage, what it does).
@@ -100,25 +100,10 @@ def parse_args(argv: list[str]) -> _Run:
                          "(python -m sph_slepc --help)")
     if not os.path.exists(first) and not first.endswith((".yaml", ".yml")) and _suggest(first, COMMANDS):
         raise UsageError(f"{first}: no such case file or command{_suggest(first, COMMANDS)}")
-    run, i = _Run(first), 1
-    while i < len(argv):
-        word, value = argv[i], None
-        if word.startswith("--"):
-            word, eq, value = word.partition("=")
-            if word not in RUN_OPTIONS:
-                raise UsageError(f"unknown option {word}{_suggest(word, RUN_OPTIONS)} (PETSc options take one "
-                                 "dash: -eps_tol 1e-8)")
-            if RUN_OPTIONS[word] and not eq:
-                if i + 1 >= len(argv):
-                    raise UsageError(f"{word} needs a value")
-                value, i = argv[i + 1], i + 1
-            elif not RUN_OPTIONS[word] and eq:
-                raise UsageError(f"{word} takes no value")
-            _set(run, word, value)
-        else:
-            run.petsc.append(word)
-        i += 1
-    split_petsc_options(run.petsc)  # syntax check now, before any heavy work
+    run = _Run(first)
+    run.petsc = scan_options(argv[1:], RUN_OPTIONS, lambda word, value: _set(run, word, value),
+                             lambda word: f"unknown option {word}{_suggest(word, RUN_OPTIONS)} (PETSc options take "
+                                          "one dash: -eps_tol 1e-8)")
     given = (run.ranks is not None, "alpha" in run.network, "beta" in run.network)
     planning = [option for option, here in zip(PLAN_OPTIONS, given) if here]
     if planning and not run.dry_run:
@@ -147,15 +132,8 @@ def _set(run: _Run, option: str, value: str | None) -> None:
             unit = "seconds" if option == "--network-latency" else "bytes a second"
             raise UsageError(f"{option}: {unit} (a number > 0), not {value!r}")
         run.network["alpha" if option == "--network-latency" else "beta"] = number
-    elif value == "off":
-        run.progress = None
     else:
-        try:
-            run.progress = float(value)
-        except ValueError:
-            run.progress = -1.0
-        if not run.progress >= 0.0:
-            raise UsageError(f"--progress: seconds (a number ≥ 0) or off, not {value!r}")
+        run.progress = progress_seconds(value)
 
 
 def main(argv: list[str]) -> int:

@@ -49,17 +49,24 @@ def write_plots(results_path: str) -> list[str]:
     with plt.rc_context(_STYLE):
         for name, draw in _figures(r):
             fig, ax = plt.subplots()
-            try:
-                draw(ax)
-                fig.suptitle(_header(r), fontsize=10)
-                fig.tight_layout()
-                path = f"{stem}-{name}.png"
-                with replacing(path) as tmp:
-                    fig.savefig(tmp, format="png")
-            finally:
-                plt.close(fig)
-            written.append(path)
+            written.append(save_figure(fig, lambda: draw(ax), _header(r), f"{stem}-{name}.png"))
     return written
+
+
+def save_figure(fig, draw, title: str, path: str) -> str:
+    """``draw()`` on ``fig``, its title, and the PNG written atomically to ``path`` (returned);
+    the figure is closed whatever happens."""
+    import matplotlib.pyplot as plt
+
+    try:
+        draw()
+        fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+        with replacing(path) as tmp:
+            fig.savefig(tmp, format="png")
+    finally:
+        plt.close(fig)
+    return path
 
 
 def _complex_plane(eig: np.ndarray, scale: float, r: dict):

@@ -93,9 +93,14 @@ def replacing(path: str):
 
 def write_results(results: Results, path: str) -> None:
     """Write ``results`` to ``path`` atomically (temporary file, then rename)."""
+    write_atomically(path, _fill, results)
+
+
+def write_atomically(path: str, fill, what) -> None:
+    """``fill(h5py_file, what)`` into a temporary HDF5 file renamed over ``path`` (``replacing``)."""
     with replacing(path) as tmp:
         with h5py.File(tmp, "w") as f:
-            _fill(f, results)
+            fill(f, what)
 
 
 def _fill(f: h5py.File, r: Results) -> None:

@@ -18,7 +18,8 @@ import h5py
 import numpy as np
 
 from .. import __version__
-from .results import replacing
+from .report import _g
+from .results import replacing, write_atomically
 
 #: The per-snapshot datasets of ``series/`` (floats and integers; ``source`` is a string).
 COLUMNS = ("time", "index", "n_particles", "condition_number", "condition_number_error_estimate", "lambda_min",
@@ -90,9 +91,7 @@ def row_of(results, index: int, time: float, source: str, seconds: float, warm_s
 
 def write_series(series: Series, path: str) -> None:
     """Write ``series`` to ``path`` atomically (temporary file, then rename), rows in time order."""
-    with replacing(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            _fill(f, series)
+    write_atomically(path, _fill, series)
 
 
 def _fill(f: h5py.File, s: Series) -> None:
@@ -243,7 +242,7 @@ def write_series_plots(path: str) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .plots import _STYLE
+    from .plots import _STYLE, save_figure
 
     s = read_series(path)
     if not s.rows:
@@ -253,26 +252,13 @@ def write_series_plots(path: str) -> list[str]:
         for name, draw, panels in _figures(s):
             fig, axes = plt.subplots(panels, 1, sharex=True, squeeze=False,
                                      figsize=(6.4, 4.2 if panels == 1 else 6.0))
-            try:
-                draw(axes[0, 0] if panels == 1 else axes[:, 0])
-                fig.suptitle(f"{s.case_name}: {len(s.rows)} of {s.n_snapshots} snapshots", fontsize=10)
-                fig.tight_layout()
-                out = f"{stem}-{name}.png"
-                with replacing(out) as tmp:
-                    fig.savefig(tmp, format="png")
-            finally:
-                plt.close(fig)
-            written.append(out)
+            panel = axes[0, 0] if panels == 1 else axes[:, 0]
+            written.append(save_figure(fig, lambda: draw(panel), f"{s.case_name}: {len(s.rows)} of {s.n_snapshots} "
+                                       "snapshots", f"{stem}-{name}.png"))
     return written
 
 
 # -- the report --------------------------------------------------------------------------------
-def _g(value, digits: int = 10) -> str:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return "—"
-    return "—" if not np.isfinite(value) else f"{value:.{digits}g}"
 
 
 def _table(header: list, rows: list) -> str:

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..arguments import PETSC_INPUT_ERRORS, UsageError, split_petsc_options
+from ..arguments import PETSC_INPUT_ERRORS, UsageError, progress_seconds, scan_options, split_petsc_options
 
 PROG = "python -m sph_slepc series"
 #: The options of a series, with the number of values each takes.
@@ -78,25 +78,10 @@ def parse_args(argv: list[str]) -> SeriesArgs:
     (one line) otherwise."""
     if not argv or argv[0].startswith("-"):
         raise UsageError(f"a case file comes first{f', not {argv[0]!r}' if argv else ''} ({PROG} --help)")
-    args, i = SeriesArgs(argv[0]), 1
-    while i < len(argv):
-        word, value = argv[i], None
-        if word.startswith("--"):
-            word, eq, value = word.partition("=")
-            if word not in OPTIONS:
-                raise UsageError(f"unknown option {word} (series options: {', '.join(OPTIONS)}; PETSc options take "
-                                 "one dash: -eps_tol 1e-8)")
-            if OPTIONS[word] and not eq:
-                if i + 1 >= len(argv):
-                    raise UsageError(f"{word} needs a value")
-                value, i = argv[i + 1], i + 1
-            elif not OPTIONS[word] and eq:
-                raise UsageError(f"{word} takes no value")
-            _set(args, word, value)
-        else:
-            args.petsc.append(word)
-        i += 1
-    split_petsc_options(args.petsc)  # their syntax, before any work
+    args = SeriesArgs(argv[0])
+    args.petsc = scan_options(argv[1:], OPTIONS, lambda word, value: _set(args, word, value),
+                              lambda word: f"unknown option {word} (series options: {', '.join(OPTIONS)}; PETSc "
+                                           "options take one dash: -eps_tol 1e-8)")
     return args
 
 
@@ -106,15 +91,7 @@ def _set(args: SeriesArgs, option: str, value: str | None) -> None:
             raise UsageError(f"--on-error: stop or skip, not {value!r}")
         args.on_error = value
     elif option == "--progress":
-        if value == "off":
-            args.progress = None
-            return
-        try:
-            args.progress = float(value)
-        except ValueError:
-            args.progress = -1.0
-        if not args.progress >= 0.0:
-            raise UsageError(f"--progress: seconds (a number ≥ 0) or off, not {value!r}")
+        args.progress = progress_seconds(value)
     elif option == "--output":
         args.output = value
     else:
