@@ -22,6 +22,7 @@ from sph_slepc.particles import (
     ParticleFileError,
     detect_format,
 )
+from sph_slepc.particles.readers import read_raw
 
 N_SIDE = 10
 
@@ -95,6 +96,28 @@ def test_dualsphysics_like_csv_with_semicolons_and_units(tmp_path):
               names=("Pos.x [m]", "Pos.y [m]"), sep=";")
     p = FileParticles(str(path), 2, 1.0, BOX, volume_source="m/rho")
     np.testing.assert_allclose(p.volumes(np.arange(100)), (fields["m"] / fields["rho"])[p.source_index], rtol=1e-15)
+
+
+def test_dualsphysics_partcsv_head_lines_and_trailing_separators(tmp_path):
+    """PartCSV as DualSPHysics' JOutputCsv writes it: head lines (here the time and the count)
+    above the header, every name and value followed by ';', a 2-D run in the x–z plane."""
+    x, fields = sample_set()
+    lines = ["Time [s];Count;", f"0.500000;{len(x)};",
+             "Pos.x [m];Pos.y [m];Pos.z [m];Idp;Vel.x [m/s];Vel.y [m/s];Vel.z [m/s];Rhop [kg/m^3];Mass [kg];Type;"]
+    for i, (a, b) in enumerate(x):
+        lines.append(f"{a:.12E};{0.0:.12E};{b:.12E};{i};0;0;0;{fields['rho'][i]:.9E};{fields['m'][i]:.9E};3;")
+    path = tmp_path / "PartFluid_0001.csv"
+    path.write_text("\n".join(lines) + "\n")
+    raw = read_raw(str(path))
+    assert raw.points.shape == (len(x), 3) and "" not in raw.fields
+    assert {"Idp", "Rhop [kg/m^3]", "Mass [kg]", "Type"} <= set(raw.fields)
+    p = FileParticles(str(path), 2, 1.0, volume_source="m/rho")
+    assert p.chosen_axes.names == ("x", "z")
+    got = p.positions(np.arange(len(x)))
+    np.testing.assert_allclose(got, x[p.source_index], rtol=1e-11)
+    np.testing.assert_allclose(p.volumes(np.arange(len(x))), (fields["m"] / fields["rho"])[p.source_index], rtol=1e-8)
+    (tmp_path / "nohead.csv").write_text("Time [s];Count;\n0.5;3;\n")
+    _fails(tmp_path / "nohead.csv", "no column for coordinate x")
 
 
 def test_pysph_array_choice(tmp_path):

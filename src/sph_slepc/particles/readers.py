@@ -226,8 +226,18 @@ def _column_key(name: str) -> str:
     return name.strip().lower()
 
 
+def _header_names(line: str) -> tuple[str | None, list, list]:
+    """The separator, the names and their keys of a CSV header line."""
+    sep = next((s for s in (";", ",", "\t") if s in line), None)
+    names = line.split(sep) if sep else line.split()
+    return sep, names, [_column_key(n) for n in names]
+
+
 def read_csv(path: str) -> RawParticles:
-    """A CSV file with a header line naming the columns: x needed, a y or z column missing is 0."""
+    """A CSV file with a header line naming the columns: x needed, a y or z column missing is 0.
+    The header is the first line naming an x column; the lines before it (a code's own head, as
+    DualSPHysics' PartCSV writes the time and the count above its header) are skipped, and so
+    is an empty column after a trailing separator."""
     try:
         with open(path, encoding="utf-8-sig") as fh:
             lines = fh.read().splitlines()
@@ -236,10 +246,9 @@ def read_csv(path: str) -> RawParticles:
     body = [(k, line) for k, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
     if not body:
         raise ParticleFileError(f"{path}: an empty CSV file (no header, no positions)")
-    header = body[0][1]
-    sep = next((s for s in (";", ",", "\t") if s in header), None)
-    names = [n for n in (header.split(sep) if sep else header.split())]
-    keys = [_column_key(n) for n in names]
+    first = next((i for i, (_, line) in enumerate(body) if set(_header_names(line)[2]) & set(_POSITION_NAMES[0])), 0)
+    body = body[first:]
+    sep, names, keys = _header_names(body[0][1])
     columns = {}
     for axis in range(3):
         found = [j for j, k in enumerate(keys) if k in _POSITION_NAMES[axis]]
