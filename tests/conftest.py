@@ -273,6 +273,11 @@ def brute_force_surface(case) -> np.ndarray:
         v = np.full(len(x), p.spacing**p.dim)
         return (brute_force_surface_measure(_kernel_of(case), spec.criterion, x, v, None) < threshold) & ~is_wall
     index = np.arange(p.n_particles)
+    if p.walls is not None and p.walls.model == "extrapolated" and hasattr(p, "path"):
+        # a file's wall particles fill the supports by the walls: sources are fluid and walls
+        x = np.concatenate([p.positions(index), p.wall_particles()])
+        v = np.concatenate([p.volumes(index), p.wall_volumes()])
+        return brute_force_surface_measure(_kernel_of(case), spec.criterion, x, v, None)[: p.n_particles] < threshold
     walls = None if p.walls is None else (p.walls.lengths, p.walls.sides)
     measure = brute_force_surface_measure(_kernel_of(case), spec.criterion, p.positions(index), p.volumes(index), p.box,
                                           walls)

@@ -13,9 +13,11 @@ from sph_slepc.config import check_particles, load_case
 _ROOT = os.path.join(os.path.dirname(__file__), "..", "cases")
 _BENCHMARK_CASES = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "cases")
 #: every shipped case once (``cases/cartesian-2d-n10.yaml`` links to the paper's), and the
-#: benchmarks' case files
+#: benchmarks' case files; not the series cases of cases/series/ (a glob over a run folder of
+#: snapshots: tests/test_real_runs.py runs each on a snapshot's corner)
 CASES = sorted({os.path.realpath(p) for root in (_ROOT, _BENCHMARK_CASES)
-                for p in glob.glob(os.path.join(root, "**", "*.yaml"), recursive=True)})
+                for p in glob.glob(os.path.join(root, "**", "*.yaml"), recursive=True)
+                if os.path.join("cases", "series") not in p})
 TINY_N = {1: 24, 2: 9, 3: 5}
 
 

@@ -12,7 +12,9 @@ Formats (``format: auto`` finds it from the file's first bytes and name):
   ``solver_data``; version 1 ``arrays`` = ``{array: {prop: data}}``.  Being pickles, they are
   loaded with ``allow_pickle``: read only files you trust (as PySPH's own ``load`` does).
 * **CSV** (``.csv``): a header line naming the columns, then one row per particle; the separator
-  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped.
+  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped,
+  and so are the lines above the header (the first line naming an x column: DualSPHysics'
+  PartCSV writes its time and count there).
   Positions are the columns ``x``, ``y``, ``z`` (also ``Pos.x``, ``Points:0``, …, case and units
   in brackets ignored); every other numeric column is a field.
 * **anything meshio reads** (``.vtu``, ``.vtk``, ``.xdmf``, ...): the points, point-data arrays

@@ -1,0 +1,22 @@
+# A real Taylor–Green run, made by PySPH (data/make_pysph_series.py): pysph.examples.taylor_green
+# with the WCSPH scheme (weakly compressible, for contrast), 101 x 101 particles (the paper's §4.2 size) in the periodic [0, 1)², Re = 100
+# (the example's default), dt = 0.05/223, to t = 0.5 L/U, kept at t = 0, 0.1, 0.3, 0.5 (of its outputs every 0.1).
+# The run's own kernel and h: the quintic spline (support 3h), hdx = 1, so h = δr = 1/101 (the
+# files' h array). Uniform volumes V = δr² (the paper's operator; cf. the m/ρ of taylor-green-wcsph-2d-n101.yaml). The glob is the
+# series; test a snapshot with a copy whose path names one file.
+name: taylor-green-wcsph-2d-n101-uniform
+particles:
+  kind: file
+  path: ../data/series/taylor-green-wcsph-2d-n101/*.hdf5
+  dim: 2
+  spacing: 0.009900990099009901    # δr = 1/101
+  box: [1.0, 1.0]                  # PySPH's periodic domain
+  volumes: uniform                # V = δr², as the paper takes it
+kernel:
+  name: quintic-spline
+  h_over_dr: 1.0
+solve:
+  extremes: true
+  tol: 1.0e-10
+output:
+  file: results/taylor-green-wcsph-2d-n101-uniform.h5
