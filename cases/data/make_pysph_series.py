@@ -1,19 +1,23 @@
-"""Writes data/series/<run>/: real PySPH runs kept as compact series of snapshots.
+"""Writes data/series/<run>/: real PySPH runs kept as compact series of snapshots, and samples
+shaped like DualSPHysics' and SPHinXsys' output made from the dam break (docs/real-runs.md).
 
 Run it with PySPH's own virtual environment's Python (PySPH is not a dependency of sph_slepc)::
 
     python cases/data/make_pysph_series.py [--only NAME] [--workdir DIR] [--reuse]
 
-Each run of ``RUNS`` is one of PySPH's own examples, run unchanged from the command line in
-``DIR/<run>/out`` (a temporary folder without ``--workdir``) on one thread (``--no-openmp``),
-its wall-clock time measured and written to ``DIR/<run>/run.json`` when it ends. ``--reuse``
-keeps a finished run found there (same command) instead of running it again.
+Each run of ``RUNS`` is one of PySPH's own examples, its application run as the example's
+``__main__`` runs it (without the ``post_process`` after it: plots, which need matplotlib) with
+the command-line options given, in ``DIR/<run>/out`` (a temporary folder without ``--workdir``),
+on one thread (``--no-openmp``); its wall-clock time is measured and written to
+``DIR/<run>/run.json`` when it ends. ``--reuse`` keeps a finished run found there (the same
+command) instead of running it again, e.g. to strip it again.
 
 Of each run the snapshots at ``keep`` (times, matched to the output's ``solver_data`` t within
-half a step) are stripped to what sph_slepc reads, **in PySPH's own HDF5 layout**
-(``particles/<array>/arrays/<prop>``, an empty ``constants`` group, ``solver_data`` attributes
-``t``, ``dt``, ``count``; gzip with shuffle, float64 kept): the fluid's x, y, m, rho, h, gid, p and
-the wall array's x, y, m, rho, h, gid. The file keeps PySPH's name (``<example>_<count>.hdf5``).
+half a step; fewer than the run wrote, to keep all the series within a few MB) are stripped to
+what sph_slepc reads, **in PySPH's own HDF5 layout** (``particles/<array>/arrays/<prop>`` with
+PySPH's dataset attributes, the array's ``constants``, ``solver_data`` attributes ``t``, ``dt``,
+``count``; gzip with shuffle, float64 kept): the fluid's x, y, m, rho, h, gid, p and the wall
+array's x, y, m, rho, h, gid. The file keeps PySPH's name (``<example>_<count>.hdf5``).
 Provenance is in each file's root attributes (``provenance_*``: the command line, the versions,
 every parameter, the date, the wall-clock seconds of the run, this script) and in the run
 folder's ``PROVENANCE.json`` (the same, and per snapshot t, count and measures of the flow).
