@@ -1,9 +1,8 @@
-# A real Taylor–Green run, made by PySPH (data/make_pysph_series.py): pysph.examples.taylor_green
-# with the SISPH scheme, 101 x 101 particles (the paper's §4.2 size) in the periodic [0, 1)², Re = 100
-# (the example's default), dt = 0.05/41, to t = 0.5 L/U, kept every 0.1 (t = 0 included; the run wrote every 0.05).
-# The run's own kernel and h: the quintic spline (support 3h), hdx = 1, so h = δr = 1/101 (the
-# files' h array). Uniform volumes V = δr² (the paper's operator; cf. the m/ρ of taylor-green-sisph-2d-n101.yaml). The glob is the
-# series; test a snapshot with a copy whose path names one file.
+# taylor-green-sisph-2d-n101.yaml (PySPH's SISPH Taylor–Green run, 101 x 101, Re = 100, to
+# t = 0.5, kept every 0.1; data/make_pysph_series.py) with uniform volumes V = δr², as the paper
+# takes them, instead of each particle's m/ρ. The run's quintic spline at h = δr = 1/101. The path
+# is the series' glob: a single run needs a copy naming one file (benchmarks/real_runs.py). κ:
+# 992.58 at t = 0, 1 960 at t = 0.3, 1 395 at t = 0.5 (docs/real-runs.md).
 name: taylor-green-sisph-2d-n101-uniform
 particles:
   kind: file

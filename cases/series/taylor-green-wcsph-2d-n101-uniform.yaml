@@ -1,9 +1,8 @@
-# A real Taylor–Green run, made by PySPH (data/make_pysph_series.py): pysph.examples.taylor_green
-# with the WCSPH scheme (weakly compressible, for contrast), 101 x 101 particles (the paper's §4.2 size) in the periodic [0, 1)², Re = 100
-# (the example's default), dt = 0.05/223, to t = 0.5 L/U, kept at t = 0, 0.1, 0.3, 0.5 (of its outputs every 0.1).
-# The run's own kernel and h: the quintic spline (support 3h), hdx = 1, so h = δr = 1/101 (the
-# files' h array). Uniform volumes V = δr² (the paper's operator; cf. the m/ρ of taylor-green-wcsph-2d-n101.yaml). The glob is the
-# series; test a snapshot with a copy whose path names one file.
+# taylor-green-wcsph-2d-n101.yaml (PySPH's WCSPH Taylor–Green run, 101 x 101, Re = 100, to
+# t = 0.5; data/make_pysph_series.py) with uniform volumes V = δr², as the paper takes them,
+# instead of each particle's m/ρ. The run's quintic spline at h = δr = 1/101. The path is the
+# series' glob: a single run needs a copy naming one file (benchmarks/real_runs.py). κ: 992.58
+# at t = 0, 1 231 at t = 0.5 (docs/real-runs.md).
 name: taylor-green-wcsph-2d-n101-uniform
 particles:
   kind: file

@@ -1,9 +1,10 @@
-# A real Taylor–Green run, made by PySPH (data/make_pysph_series.py): pysph.examples.taylor_green
-# with the WCSPH scheme (weakly compressible, for contrast), 101 x 101 particles (the paper's §4.2 size) in the periodic [0, 1)², Re = 100
-# (the example's default), dt = 0.05/223, to t = 0.5 L/U, kept at t = 0, 0.1, 0.3, 0.5 (of its outputs every 0.1).
-# The run's own kernel and h: the quintic spline (support 3h), hdx = 1, so h = δr = 1/101 (the
-# files' h array). Each particle's own volume m/ρ (m = ρ0 δr², ρ the scheme's). The glob is the
-# series; test a snapshot with a copy whose path names one file.
+# A real Taylor–Green run made by PySPH (data/make_pysph_series.py): pysph.examples.taylor_green,
+# the WCSPH scheme (weakly compressible, no shifting: for contrast with SISPH), 101 x 101
+# particles in the periodic [0, 1)², Re = 100, dt = 0.05/223, to t = 0.5 L/U; kept at t = 0,
+# 0.1, 0.3, 0.5 (of its outputs every 0.1). Its flow decays too fast (kinetic energy 0.15 of the
+# exact at t = 0.5). The run's quintic spline at hdx = 1, h = δr = 1/101; each particle's own
+# volume m/ρ. The path is the series' glob: a single run needs a copy naming one file
+# (benchmarks/real_runs.py). κ: 992.58 at t = 0, 1 231 at t = 0.5 (docs/real-runs.md).
 name: taylor-green-wcsph-2d-n101
 particles:
   kind: file
