@@ -12,7 +12,9 @@ Formats (``format: auto`` finds it from the file's first bytes and name):
   ``solver_data``; version 1 ``arrays`` = ``{array: {prop: data}}``.  Being pickles, they are
   loaded with ``allow_pickle``: read only files you trust (as PySPH's own ``load`` does).
 * **CSV** (``.csv``): a header line naming the columns, then one row per particle; the separator
-  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped.
+  is found from the header (``,``, ``;``, tab or blanks); lines starting with ``#`` are skipped,
+  and so are the lines above the header (the first line naming an x column: DualSPHysics'
+  PartCSV writes its time and count there).
   Positions are the columns ``x``, ``y``, ``z`` (also ``Pos.x``, ``Points:0``, …, case and units
   in brackets ignored); every other numeric column is a field.
 * **anything meshio reads** (``.vtu``, ``.vtk``, ``.xdmf``, ...): the points, point-data arrays
@@ -229,8 +231,18 @@ def _column_key(name: str) -> str:
     return name.strip().lower()
 
 
+def _header_names(line: str) -> tuple[str | None, list, list]:
+    """The separator, the names and their keys of a CSV header line."""
+    sep = next((s for s in (";", ",", "\t") if s in line), None)
+    names = line.split(sep) if sep else line.split()
+    return sep, names, [_column_key(n) for n in names]
+
+
 def read_csv(path: str) -> RawParticles:
-    """A CSV file with a header line naming the columns: x needed, a y or z column missing is 0."""
+    """A CSV file with a header line naming the columns: x needed, a y or z column missing is 0.
+    The header is the first line naming an x column; the lines before it (a code's own head, as
+    DualSPHysics' PartCSV writes the time and the count above its header) are skipped, and so
+    is an empty column after a trailing separator."""
     try:
         with open(path, encoding="utf-8-sig") as fh:
             lines = fh.read().splitlines()
@@ -239,10 +251,9 @@ def read_csv(path: str) -> RawParticles:
     body = [(k, line) for k, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
     if not body:
         raise ParticleFileError(f"{path}: an empty CSV file (no header, no positions)")
-    header = body[0][1]
-    sep = next((s for s in (";", ",", "\t") if s in header), None)
-    names = [n for n in (header.split(sep) if sep else header.split())]
-    keys = [_column_key(n) for n in names]
+    first = next((i for i, (_, line) in enumerate(body) if set(_header_names(line)[2]) & set(_POSITION_NAMES[0])), 0)
+    body = body[first:]
+    sep, names, keys = _header_names(body[0][1])
     columns = {}
     for axis in range(3):
         found = [j for j, k in enumerate(keys) if k in _POSITION_NAMES[axis]]
