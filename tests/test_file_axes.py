@@ -166,6 +166,25 @@ def test_a_pysph_h_that_is_not_the_cases_is_refused(tmp_path, write_case, suffix
     check_particles(load_case(write_case(file_case(tmp_path / "h15.csv"))))
 
 
+def test_file_h_ignore_runs_another_operator_on_the_same_positions(tmp_path, write_case, comm):
+    """file_h: ignore takes the case's h over the file's (the log says so), and then the set is the
+    same as a CSV of the positions with no h at all: the same κ."""
+    from sph_slepc.pipeline import run_case
+
+    x = planar_set()
+    write_pysph_hdf5(tmp_path / "h15.hdf5", {"fluid": pysph_properties(x, {"h": np.full(49, 1.5)})})
+    write_csv(tmp_path / "same.csv", x, {})
+    with pytest.raises(CaseError, match=r"kernel\.h_over_dr: 2 gives h = 2"):
+        check_particles(load_case(write_case(file_case(tmp_path / "h15.hdf5", file_h="check"))))
+    case = load_case(write_case(file_case(tmp_path / "h15.hdf5", file_h="ignore")))
+    check_particles(case)
+    assert "the file's own h (1.5) ignored (file_h: ignore)" in case.particles.summary
+    same = load_case(write_case(file_case(tmp_path / "same.csv")))
+    check_particles(same)
+    kappa = [run_case(c, comm, quiet=True).condition_number for c in (case, same)]
+    assert kappa[0] == pytest.approx(kappa[1], rel=1e-12)
+
+
 # -- wall particles of a second file take the fluid's axes -------------------------------------
 def wall_sites(n, layers=2):
     """Cell centres of the layers of width ``layers`` around the box [0, n]²."""

@@ -375,7 +375,10 @@ SCHEMA: dict[str, dict[str, tuple]] = {
                  "projection); or d names, e.g. [x, z], taken as given; wall particles take the same; constant: a "
                  "spread ≤ 1e-9 of the set's extent"),
         "spacing": (C.number(0, lo_open=True), REQUIRED, "δr (h = (h/δr) δr); the uniform volume V = δr^d; a "
-                    "PySPH file's h array must be h (within 1e-6)"),
+                    "PySPH file's h array must be h (within 1e-6), unless file_h is ignore"),
+        "file_h": (C.choice("check", "ignore"), "check", "a PySPH file's own h array: check (the case's h = "
+                   "kernel.h_over_dr × spacing must be it) or ignore (another operator on the code's positions, "
+                   "e.g. the paper's kernel and h on a run made with its own; the log says so)"),
         "box": (C.lengths, None, "periodic box side lengths, one per dimension (origin at 0, along particles.axes); "
                 "none: a free surface; with walls, the box whose walled faces are the walls (not periodic)"),
         "volumes": (C.string, "uniform", "uniform (V = δr^d), m/rho (V_b = m_b/ρ_b from the fields m/mass and "
@@ -612,7 +615,7 @@ def case_from_mapping(raw: dict, path: str = "<python>", text: str | None = None
             raise CaseError(f"{path}: particles.axes: needs {p['dim']} names of x, y, z, one per dimension (dim: "
                             f"{p['dim']}), or auto (got [{', '.join(p['axes'])}])")
         given = dict(volume_source=p["volumes"], array=p["array"], file_format=p["format"], outside=p["outside_box"],
-                     walls=_file_walls(path, p, particles_raw), axes=p["axes"])
+                     walls=_file_walls(path, p, particles_raw), axes=p["axes"], check_h=p["file_h"] == "check")
         if arrays is not None:
             particles = ArrayParticles(ARRAYS_PATH, p["dim"], p["spacing"], p["box"], **given, raw=arrays)
         else:
@@ -867,7 +870,7 @@ def _check_smoothing_length(case: Case, particles: FileParticles) -> None:
     """A PySPH file's ``h`` array (its fluid's) must be the case's h = kernel.h_over_dr ×
     particles.spacing, on every particle within ``H_AGREEMENT``: the operator takes one h."""
     h = particles.smoothing_lengths()
-    if h is None or len(h) == 0:
+    if h is None or len(h) == 0 or not particles.check_h:
         return
     wanted = case.kernel.h_over_dr * particles.spacing
     if np.all(np.abs(h - wanted) <= H_AGREEMENT * wanted):

@@ -726,6 +726,7 @@ class FileParticles(PointSet):
     outside: str = "wrap"
     walls: object = None
     axes: str | tuple = "auto"
+    check_h: bool = True  # a PySPH file's h must be the case's (config: particles.file_h)
 
     def _raw(self) -> RawParticles:
         """What the file holds (``read_raw``); ``arrays.ArrayParticles`` gives its arrays instead."""
@@ -859,6 +860,9 @@ class FileParticles(PointSet):
                  + (f", t = {raw.time:g}" if raw.time is not None else "") + ")"]
         if info["axes"].note:
             parts.append(info["axes"].note)
+        h = self.smoothing_lengths()
+        if h is not None and len(h) and not self.check_h:
+            parts.append(f"the file's own h ({np.median(h):.6g}) ignored (file_h: ignore)")
         if v is None:
             parts.append(f"volumes δr^{self.dim} = {self.spacing ** self.dim:g}")
         else:

@@ -51,10 +51,13 @@ def indicator_vectors(mat: PETSc.Mat, labels: np.ndarray, n_components: int,
     comm = mat.getComm().tompi4py()
     w = np.ones(len(labels)) if weights is None else np.asarray(weights, dtype=float)
     norms = np.sqrt(comm.allreduce(np.bincount(labels, weights=w * w, minlength=n_components), op=MPI.SUM))
+    # a component with no row here (all its particles removed: a splash on a Dirichlet surface) has
+    # norm 0 and a zero vector, which the caller drops
+    scale = np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0.0)
     vectors = []
     for c in range(n_components):
         vec = mat.createVecRight()
-        vec.setArray(np.where(labels == c, w / norms[c], 0.0))
+        vec.setArray(np.where(labels == c, w * scale[c], 0.0))
         vectors.append(vec)
     return vectors
 
