@@ -227,6 +227,59 @@ def test_a_warm_run_by_identity_meets_tol_against_dense(comm, write_case, folder
         assert previous.fields["lambda_min"].shape[0] == case.particles.n_particles
         if lambda_min_method == "davidson-hypre":  # the lowest shell's 4 and the loose fifth
             assert previous.fields["lambda_min"].shape[1] == 5
+            # snapshot 0's hierarchy serves them all; its rows are snapshot 0's particles, each named by
+            # this snapshot's index of the same identity
+            assert results.solves["lambda_min"]["pc_age"] == k
+            hierarchy = previous.preconditioner
+            if k == 0:
+                first_identity = case.particles.identity[hierarchy.rows]
+            assert np.array_equal(case.particles.identity[hierarchy.rows], first_identity)
+        else:
+            assert results.solves["lambda_min"]["pc_age"] == -1 and previous.preconditioner is None
+
+
+def test_the_reused_hierarchy_is_applied_in_its_own_rows_order(comm):
+    """Πᵀ K_old⁻¹ Π: a vector of the new rows is put in the old rows' order, the old V-cycle applied
+    there and the result put back (the reference permutes by NumPy on the gathered vectors)."""
+    from petsc4py import PETSc
+
+    from sph_slepc.solve.petsc.reuse import CarriedPreconditioner, permutation_to_previous, permuted_ksp
+
+    n = 30
+    rng = np.random.default_rng(5)
+    a = np.diag(4.0 + np.arange(n)) - np.diag(np.ones(n - 1), 1) - np.diag(np.ones(n - 1), -1)
+    start, end = PETSc.Vec().createMPI(n, comm=comm).getOwnershipRange()
+
+    def matrix(dense):
+        m = PETSc.Mat().createAIJ((n, n), comm=comm)
+        m.setUp()
+        for i in range(start, end):
+            m.setValues(i, np.arange(n, dtype=PETSc.IntType), dense[i])
+        m.assemble()
+        return m
+
+    old_mat = matrix(a)
+    ksp = PETSc.KSP().create(comm=comm)
+    ksp.setType("preonly")
+    ksp.getPC().setType("jacobi")
+    ksp.setOperators(old_mat, old_mat)
+    ksp.setUp()
+    rows = rng.permutation(n)  # the old operator's rows are these particles
+    index = rng.permutation(n)  # each new row's previous particle
+    to_previous = permutation_to_previous(rows, n, index)
+    assert np.array_equal(rows[to_previous], index)
+    new_mat = matrix(a)
+    reused = permuted_ksp(CarriedPreconditioner(ksp, rows, comm.size), new_mat, to_previous)
+    r = rng.standard_normal(n)
+    x, y = new_mat.createVecs()
+    x.setArray(r[start:end])
+    reused.solve(x, y)
+    old_order = np.empty(n)
+    old_order[to_previous] = r  # Π r
+    expected = (old_order / np.diag(a))[to_previous]  # Πᵀ K_old⁻¹ Π r, K_old: old_mat's diagonal
+    assert np.allclose(np.concatenate(comm.allgather(y.getArray())), expected, rtol=1e-14)
+    assert permutation_to_previous(rows, n, index[:-1]) is None  # N changed
+    assert permutation_to_previous(rows, n, np.r_[index[:-1], index[0]]) is None  # two rows on one
 
 
 def test_a_warm_run_by_position_with_volumes_and_outflow_meets_tol_against_dense(comm, write_case, folder):
@@ -246,6 +299,7 @@ def test_a_warm_run_by_position_with_volumes_and_outflow_meets_tol_against_dense
     warm = run_case(cases[1], comm, quiet=True, warm=first.carried)
     assert cases[1].particles.n_particles == N_TG**2 - 25 and "warm_start" in warm.timings
     assert warm.carried is None and "carry" not in warm.timings  # a run that hands nothing on pays nothing
+    assert warm.solves["lambda_min"]["pc_age"] <= 0  # matched by position: its own hierarchy, if any
     _check_against_dense(warm, cases[1])
     cold = run_case(cases[1], comm, quiet=True)
     for name in ("lambda_min", "lambda_max"):  # the same λ within the two estimates

@@ -28,6 +28,7 @@ from .solve.memory import release_freed_memory
 from .solve.methods import (
     DAVIDSON,
     MIN_KEPT_DIAGONAL,
+    OWN_DAVIDSON,
     PRECONDITIONED,
     STARTED_FROM_BOX_MODES,
     is_symmetric,
@@ -42,6 +43,7 @@ from .solve.petsc.components import connected_components
 from .solve.petsc.conditioning import study_gmres, study_preconditioners
 from .solve.petsc.eigen import NotConvergedError, full_spectrum
 from .solve.petsc.extremes import solve_extremes
+from .solve.petsc.reuse import CarriedPreconditioner, permutation_to_previous, permuted_ksp
 from .solve.petsc.matrix import constant_vector, create_matrix, indicator_vectors, reduced_matrix
 from .solve.petsc.spectrum import gershgorin_upper, kpm_density
 from .solve.petsc.starts import box_faces, box_of_unknowns, starting_modes
@@ -105,6 +107,11 @@ class _Run:
     starts: dict = field(default_factory=dict)  # name -> the warm start at the own kept rows, (n, k)
     mapping_said: str = ""
     spaces: dict | None = None  # name -> the converged Ritz vectors, when carried
+    reused: PETSc.KSP | None = None  # the previous snapshot's λ_min hierarchy, permuted to this one's rows
+    reused_from: CarriedPreconditioner | None = None
+    to_previous: np.ndarray | None = None  # each operator row's row in the reused hierarchy
+    kept_pc: dict = field(default_factory=dict)  # the λ_min preconditioner built here, when carried
+    pc_said: str = ""
 
     @property
     def symmetric(self) -> bool:
@@ -298,7 +305,13 @@ def _extremes(run: _Run) -> None:
         log=say, initial=initial, preconditioner_mat=run.pc_mat,
         residual_bound=() if particles.is_lattice else ("lambda_max",), progress_seconds=run.progress_seconds,
         spaces=run.spaces, first_residual_tol=None if run.warm is None else run.warm.residual_tols,
+        preconditioner=run.reused, kept_preconditioner=run.kept_pc if run.carry else None,
     )
+    if run.reused is not None:
+        solves["lambda_min"].pc_age = run.reused_from.age + 1
+        solves["lambda_min"].pc_matrix_radius = run.radius
+    elif "lambda_min" in run.kept_pc:
+        solves["lambda_min"].pc_age = 0
     if run.pc_mat is not None:
         run.pc_mat.destroy()  # freed by solve_extremes before λ_max, unless λ_min was dense
         run.pc_mat = None
@@ -332,6 +345,35 @@ def _warm_start(run: _Run) -> None:
     counts = comm.allreduce(np.array([mapping.by_identity, mapping.by_position]), op=MPI.SUM)
     farthest = comm.allreduce(mapping.max_distance, op=MPI.MAX)
     run.mapping_said = Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
+    _reuse_preconditioner(run, mapping, int(counts[1]))
+
+
+def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None:
+    """The previous snapshot's λ_min hierarchy for this one (``solve/petsc/reuse.py``), applied in its
+    rows' order, when the project's Davidson solves λ_min, every row was matched by identity one to
+    one (the same particles kept) and the rebuilding rule allows it; else this run builds its own."""
+    carried = run.warm.preconditioner
+    user_slepc = "eps_type" in run.options or "lambda_min_eps_type" in run.options
+    if carried is None or run.method not in OWN_DAVIDSON or user_slepc:
+        return
+    reason = carried.rebuild_reason(run.comm.size)
+    to_previous = None
+    if not reason:
+        previous_of_rows = np.concatenate(run.comm.allgather(mapping.index))
+        to_previous = None if by_position else permutation_to_previous(carried.rows, run.warm.n_particles,
+                                                                       previous_of_rows)
+        if to_previous is None:
+            reason = "the rows are not the previous ones one to one (matched by position, or N changed)"
+    if reason:
+        run.pc_said = f"; λ_min's {carried.pc_type} hierarchy rebuilt: {reason}"
+        return
+    run.reused, run.reused_from = permuted_ksp(carried, run.operator, to_previous), carried
+    run.to_previous = to_previous
+    run.pc_said = (f"; λ_min preconditioned by the {carried.pc_type} hierarchy of {carried.age + 1} "
+                   f"snapshot(s) before, permuted to this one's rows")
+    if run.pc_mat is not None:  # P_ρ is not needed
+        run.pc_mat.destroy()
+        run.pc_mat = None
 
 
 def _warm_initial(run: _Run, methods: dict) -> dict:
@@ -374,6 +416,7 @@ def _carry(run: _Run) -> None:
         for v in space:
             v.destroy()
     run.spaces = {}
+    carried.preconditioner = _carried_preconditioner(run, kept)
     for name in ("lambda_min", "lambda_max"):
         s = solves.get(name, {})
         carried.values[name] = s.get("value", np.nan)
@@ -381,6 +424,23 @@ def _carry(run: _Run) -> None:
         carried.methods[name] = s.get("method", "")
         carried.relative_errors[name] = s.get("relative_error_estimate", np.nan)
     run.results.carried = carried
+
+
+def _carried_preconditioner(run: _Run, kept) -> CarriedPreconditioner | None:
+    """The λ_min hierarchy the next snapshot may reuse: the one reused here, a snapshot older, or the
+    one built here with its operator rows' particles; its Davidson steps (the rebuilding rule's)."""
+    steps = int(run.results.solves.get("lambda_min", {}).get("iterations", 0))
+    n = run.particles.n_particles
+    rows = np.arange(n) if kept is None else np.flatnonzero(kept)  # the operator rows' particles
+    if run.reused_from is not None:  # the hierarchy's rows, as this snapshot's particles
+        old, of_row = run.reused_from, np.empty_like(rows)
+        of_row[run.to_previous] = rows
+        return CarriedPreconditioner(old.ksp, of_row, old.ranks, old.age + 1, min(old.best_steps, steps), steps,
+                                     old.pc_type)
+    ksp = run.kept_pc.pop("lambda_min", None)
+    if ksp is None:
+        return None
+    return CarriedPreconditioner(ksp, rows, run.comm.size, 0, steps, steps, ksp.getPC().getType())
 
 
 def _nonsymmetric_extremes(run: _Run) -> None:
@@ -565,7 +625,7 @@ REPORTS = {
                               f"rows with the walls' Shepard pressures in {run.timings['wall_rows']:.3f} s"),
     "matrix": _said_matrix,
     "warm_start": lambda run: (f"  warm start from the previous snapshot ({run.warm.n_particles} particles): "
-                               f"{run.mapping_said}, in {run.timings['warm_start']:.3f} s"),
+                               f"{run.mapping_said}{run.pc_said}, in {run.timings['warm_start']:.3f} s"),
     "extremes": _said_extremes,
     "spectrum": _said_spectrum,
     "density": _said_density,
@@ -707,6 +767,9 @@ def _free(run: _Run) -> None:
     """Destroy what the run made (each object once)."""
     vectors = [*run.vectors.values(), *run.null_space, *run.deflation,
                *(v for space in (run.spaces or {}).values() for v in space)]
+    for ksp in [run.reused, *run.kept_pc.values()]:
+        if ksp is not None:
+            ksp.destroy()
     for v in {id(v): v for v in vectors}.values():
         v.destroy()
     for m in {id(m): m for m in (run.operator, run.mat, run.pc_mat) if m is not None}.values():

@@ -5,7 +5,8 @@ snapshot's particles (plain NumPy/SciPy, no PETSc, no MPI).
 position, and per solve (``lambda_min``, ``lambda_max``) the converged Ritz vectors as fields
 p = V^-½ y (y the eigenvector of the symmetrised S = V^½ (−L) V^-½ with per-particle volumes,
 docs/theory.md §8; y itself for uniform volumes; 0 on removed rows), their Ritz values, and the
-residual tolerance the solve ended with.  Fields, not vectors of S, are what carries over: the
+residual tolerance the solve ended with; and the λ_min solve's set-up preconditioner
+(``solve/petsc/reuse.py``: a PETSc object, the one thing here that is not NumPy).  Fields, not vectors of S, are what carries over: the
 next snapshot's vector is V'^½ p at its own particles (``start_vectors``).
 
 The mapping (``previous_index``): a particle of the next snapshot takes the value of the previous
@@ -36,6 +37,7 @@ class Carried:
     residual_tols: dict = field(default_factory=dict)
     methods: dict = field(default_factory=dict)
     relative_errors: dict = field(default_factory=dict)
+    preconditioner: object = None  # λ_min's set-up hierarchy (solve/petsc/reuse.py), or None
 
     @property
     def n_particles(self) -> int:

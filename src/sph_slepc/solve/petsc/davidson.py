@@ -31,6 +31,15 @@ def _fill_vector(like: PETSc.Vec) -> PETSc.Vec:
     return v
 
 
+def pc_name(ksp: PETSc.KSP) -> str:
+    """The type of ``ksp``'s preconditioner (a Python PC's context's ``name``: a reused hierarchy's own)."""
+    pc = ksp.getPC()
+    kind = pc.getType()
+    if kind == PETSc.PC.Type.PYTHON:
+        kind = getattr(pc.getPythonContext(), "name", kind)
+    return kind
+
+
 def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: float, deflation=(),
                       initial=(), ncv: int = 12, max_it: int = MAX_IT, loose_last: float | None = None,
                       error_wanted: float | None = None, space: list | None = None, name: str = "lambda_min",
@@ -183,7 +192,7 @@ def davidson_smallest(mat: PETSc.Mat, ksp: PETSc.KSP, nev: int, residual_tol: fl
                 V.multVec(1.0, 0.0, y, Y[:, j])
                 space.append(y)
         solve = EigenSolve(
-            name=name, value=float(theta[0]), method=f"davidson/{ksp.getPC().getType()}", which="smallest",
+            name=name, value=float(theta[0]), method=f"davidson/{pc_name(ksp)}", which="smallest",
             tol=float(tol), max_it=int(max_it), iterations=int(iterations), converged_reason=reason,
             n_converged=int(kept_pairs), residual_norm=float(rho[0]), relative_residual=float(relative[0]),
             ncv=int(ncv), deflation_dim=len(deflation), matrix_size=int(n),

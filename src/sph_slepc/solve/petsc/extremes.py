@@ -88,6 +88,7 @@ class Extreme:
     pc_matrix_nnz: int = -1  # its non-zeros (-1: the operator itself)
     pc_applications: int = -1  # preconditioner applications, all attempts (-1: not counted by SLEPc)
     own_reductions: int = 0  # MPI reductions outside PETSc (the Lanczos run's; PETSc's own are in its log)
+    pc_age: int = -1  # snapshots since the λ_min preconditioner was built (0: for this one; -1: none carried)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -102,7 +103,8 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                    nev: dict | None = None, log=None, initial: dict | None = None,
                    preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = (),
                    progress_seconds: float | None = None, spaces: dict | None = None,
-                   first_residual_tol: dict | None = None):
+                   first_residual_tol: dict | None = None, preconditioner: PETSc.KSP | None = None,
+                   kept_preconditioner: dict | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and
     {name: unit eigenvector} when ``vectors``.  Raises NotConvergedError (SLEPc's reason, or
@@ -118,7 +120,11 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     the end first (the caller destroys them: what a warm start of the next snapshot is made of,
     ``solve/warm.py``); ``first_residual_tol`` ({name: relative residual}) starts an end's repeats
     at that tolerance when it is tighter than sqrt(tol/(2 nev)) (the one a previous snapshot's
-    solve ended with: the repeats it took are not taken again; the estimate still decides)."""
+    solve ended with: the repeats it took are not taken again; the estimate still decides).
+    ``preconditioner`` (a set-up KSP, not consumed: a previous snapshot's hierarchy,
+    ``solve/petsc/reuse.py``) is the project's Davidson λ_min solve's instead of one built from
+    ``preconditioner_mat``; with ``kept_preconditioner`` (a dict) the one λ_min built is left there
+    (``lambda_min``; the caller destroys it) instead of destroyed."""
     user = dict(user_options or {})
     log = log or (lambda message: None)
     initial = dict(initial or {})
@@ -179,7 +185,9 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                                                    preconditioner_mat if name == "lambda_min" else None,
                                                    trust_gap=name not in residual_bound,
                                                    progress_seconds=progress_seconds, space=space,
-                                                   first_tol=(first_residual_tol or {}).get(name))
+                                                   first_tol=(first_residual_tol or {}).get(name),
+                                                   ksp=preconditioner if name == "lambda_min" else None,
+                                                   keep=kept_preconditioner if name == "lambda_min" else None)
         out[name].seconds = time.perf_counter() - t0
         if spaces is not None:
             spaces[name] = [vector.copy(), *space]
@@ -281,7 +289,7 @@ def _residual(mat, x, value) -> float:
 
 
 def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, initial=(), pmat=None, trust_gap=True,
-                       progress_seconds=None, space=None, first_tol=None):
+                       progress_seconds=None, space=None, first_tol=None, ksp=None, keep=None):
     """One solve (SLEPc's, or the project's Davidson) to the relative error ``tol``: the ``nev``
     eigenvalues nearest the end (enough to hold the near-degenerate cluster that a lattice's
     lowest shell becomes under disorder), residual tolerance sqrt(tol/(2 nev)), the error
@@ -289,7 +297,9 @@ def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, 
     preconditioner (gd-*, davidson-*), built from ``pmat`` if given, is set up once for all the
     repeats.  Without ``trust_gap`` the estimate is the residual ‖r‖ itself and the residual
     tolerance starts at ``tol``; ``first_tol``, if tighter, is where it starts instead.  The
-    other converged Ritz vectors are appended to ``space`` if given (else destroyed)."""
+    other converged Ritz vectors are appended to ``space`` if given (else destroyed).  A set-up
+    ``ksp`` given (the project's Davidson only) is its preconditioner instead (not destroyed); with
+    ``keep`` (a dict) the one built here is left there under ``name``."""
     # A is known to about ε‖A‖ (‖A‖ ≤ its ∞-norm): no eigenvalue is found more accurately, and no
     # residual below a few ε‖A‖ is reached
     floor = SLEPC_FLOOR * np.finfo(float).eps * mat.norm(PETSc.NormType.INFINITY)
@@ -308,19 +318,25 @@ def _certified_extreme(mat, name, method, tol, null_space, ncv, nev, user, log, 
                     "reached in double precision (solve.tol names the eigenvalue error wanted instead)")
             break
     deflation = null_space if name == "lambda_min" else []
-    ksp = PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
+    given = ksp if method in OWN_DAVIDSON else None
+    ksp = given or PETSc.KSP().create(comm=mat.getComm())  # one preconditioner set-up for every attempt
+    handed_on = False
     try:
         if method in OWN_DAVIDSON:
-            own = _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat)
+            own = _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat, set_up=given is not None)
             options, nev = {}, own["nev"]
         else:
             own = None
             options = dict(SLEPC_OPTIONS.get(method, {"eps_type": "krylovschur"}))
             options["ncv"] = ncv
-        return _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
-                                       list(initial), pmat, trust_gap, own, progress_seconds, space)
+        found = _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, options, nev, user, log, ksp,
+                                        list(initial), pmat, trust_gap, own, progress_seconds, space)
+        if keep is not None and own is not None and given is None:
+            keep[name], handed_on = ksp, True
+        return found
     finally:
-        ksp.destroy()
+        if given is None and not handed_on:
+            ksp.destroy()
 
 
 def _option(user: dict, name: str, key: str, kind, default):
@@ -339,15 +355,18 @@ def _option(user: dict, name: str, key: str, kind, default):
     return default
 
 
-def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat) -> dict:
+def _own_davidson_settings(mat, name, method, ncv, nev, user, ksp, pmat, set_up=False) -> dict:
     """The basis sizes, step limit and residual tolerance of ``solve/petsc/davidson.py``'s solve (the
     case's, or the command line's ``-eps_nev``, ``-eps_ncv``, ``-eps_max_it``, ``-eps_tol``; None:
     the tolerance the caller derives from ``tol``), and its preconditioner: ``ksp`` with the
     prefix ``{name}_st_`` (as a SLEPc solve's), the method's options below the user's, built from
-    ``pmat`` (else ``mat``) and set up before the basis is allocated (its transients given back)."""
+    ``pmat`` (else ``mat``) and set up before the basis is allocated (its transients given back);
+    with ``set_up`` ``ksp`` is used as it is."""
     settings = {"nev": _option(user, name, "eps_nev", int, nev), "ncv": _option(user, name, "eps_ncv", int, ncv),
                 "max_it": _option(user, name, "eps_max_it", int, MAX_IT),
                 "residual_tol": _option(user, name, "eps_tol", float, None)}
+    if set_up:
+        return settings
     ksp.setOptionsPrefix(f"{name}_st_")
     with options_in_database(merged_options(f"{name}_", OWN_DAVIDSON[method], user)):
         ksp.setFromOptions()
