@@ -112,6 +112,7 @@ class _Run:
     to_previous: np.ndarray | None = None  # each operator row's row in the reused hierarchy
     kept_pc: dict = field(default_factory=dict)  # the λ_min preconditioner built here, when carried
     pc_said: str = ""
+    all_by_identity: bool = False  # every particle of the warm start matched by identity
 
     @property
     def symmetric(self) -> bool:
@@ -345,6 +346,7 @@ def _warm_start(run: _Run) -> None:
     counts = comm.allreduce(np.array([mapping.by_identity, mapping.by_position]), op=MPI.SUM)
     farthest = comm.allreduce(mapping.max_distance, op=MPI.MAX)
     run.mapping_said = Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
+    run.all_by_identity = int(counts[1]) == 0
     _reuse_preconditioner(run, mapping, int(counts[1]))
 
 
@@ -378,8 +380,10 @@ def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None
 
 def _warm_initial(run: _Run, methods: dict) -> dict:
     """{name: [Vec]} of the warm start: every carried vector for a solve that searches its whole
-    start (the Davidson methods: the previous lowest shell), their sum for a Krylov–Schur solve
-    (which starts from one vector); nothing for the Lanczos run (started from its own vector)."""
+    start (the Davidson methods: the previous lowest shell); for a Krylov–Schur solve (which starts
+    from one vector) the previous end's own vector when every particle was matched by identity, else
+    the sum of them all (measured, docs/performance.md: λ_max 3 restarts from the vector against 6
+    from the sum by identity; 10–12 against 4–7 by position); nothing for the Lanczos run."""
     out = {}
     for name, start in run.starts.items():
         method, user = methods[name], run.options
@@ -387,7 +391,7 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
         if method in STARTED_FROM_BOX_MODES or eps_type in DAVIDSON:
             columns = start.T
         elif method == "krylovschur" or eps_type is not None:
-            columns = [combined(start)]
+            columns = [start[:, 0] if run.all_by_identity else combined(start)]
         else:
             continue
         out[name] = []
