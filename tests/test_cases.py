@@ -9,15 +9,25 @@ import yaml
 from conftest import brute_force_operator
 
 from sph_slepc.config import check_particles, load_case
+from sph_slepc.particles import is_sequence
 
 _ROOT = os.path.join(os.path.dirname(__file__), "..", "cases")
 _BENCHMARK_CASES = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "cases")
+
+
+def _is_series(path: str) -> bool:
+    """A case whose particles.path names a sequence of snapshots (``series`` runs it: tests/test_series.py,
+    tests/test_real_runs.py and the paper study's test)."""
+    p = yaml.safe_load(open(path)).get("particles", {})
+    return p.get("kind") == "file" and is_sequence(os.path.join(os.path.dirname(path), p["path"]))
+
+
 #: every shipped case once (``cases/cartesian-2d-n10.yaml`` links to the paper's), and the
-#: benchmarks' case files; not the series cases of cases/series/ (a glob over a run folder of
-#: snapshots: tests/test_real_runs.py runs each on a snapshot's corner)
+#: benchmarks' case files; not the series cases (a glob over a run folder of snapshots:
+#: tests/test_real_runs.py runs each on a snapshot's corner)
 CASES = sorted({os.path.realpath(p) for root in (_ROOT, _BENCHMARK_CASES)
                 for p in glob.glob(os.path.join(root, "**", "*.yaml"), recursive=True)
-                if os.path.join("cases", "series") not in p})
+                if not _is_series(p)})
 TINY_N = {1: 24, 2: 9, 3: 5}
 
 
@@ -41,7 +51,10 @@ def test_shipped_case_at_tiny_size(path, tmp_path, comm):
         for key in ("path", "positions", "null_space_file"):
             if p.get(key):
                 p[key] = os.path.join(os.path.dirname(os.path.abspath(path)), p[key])
-        if p["kind"] == "file" and (p.get("walls") or not p.get("box")) and p["path"].endswith(".hdf5"):
+        if p["kind"] == "file" and p["path"].endswith(".hdf5") and (p.get("walls") or not p.get("box")
+                                                                      or _count(p["path"]) > TINY_FILE):
+            if p.get("box") and not p.get("walls"):
+                del p["box"]  # a corner of a periodic set is not periodic: a free surface
             _corner(p, tmp_path / "corner.hdf5", TINY_N[p["dim"]])
     data["output"] = {**data.get("output", {}), "file": str(tmp_path / "r.h5"), "plots": False}
     data["solve"] = {**data.get("solve", {}), "spectrum": "full"}
@@ -72,6 +85,17 @@ def test_shipped_case_at_tiny_size(path, tmp_path, comm):
         assert back["condition_number"] == res.condition_number
         assert back["case"] == tiny.read_text()
     comm.Barrier()
+
+
+#: A periodic PySPH file with more particles is run as its corner (``_corner``), without its box.
+TINY_FILE = 2000
+
+
+def _count(path: str) -> int:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return max(len(g["arrays"]["x"]) for g in f["particles"].values())
 
 
 def _corner(p: dict, out, n: int) -> None:

@@ -21,7 +21,10 @@ def test_quick_study_writes_everything_from_the_results_files(tmp_path_factory, 
         assert path is None
         return
     text = open(path, encoding="utf-8").read()
-    names = [os.path.splitext(os.path.basename(p))[0] for p in paper.case_paths(CASES)]
+    paths = paper.case_paths(CASES)
+    names = [os.path.splitext(os.path.basename(p))[0] for p in paths if not paper._is_series(p)]
+    series = [os.path.splitext(os.path.basename(p))[0] for p in paths if paper._is_series(p)]
+    assert series == [paper.MOVING_SURFACE]
     assert "--quick" in text
     for name in names:
         r = read_results(os.path.join(output, f"{name}.h5"))
@@ -36,7 +39,13 @@ def test_quick_study_writes_everything_from_the_results_files(tmp_path_factory, 
                 assert f"]({figure})" in text
         assert os.path.exists(os.path.join(output, f"{stem}-distribution.png"))
     statements = [line for line in text.splitlines() if line.startswith(("| §4", "| conclusion"))]
-    assert len(statements) == 7 and all("**" in line for line in statements)
+    assert len(statements) == 8 and all("**" in line for line in statements)
+    from sph_slepc.output.series import read_series
+
+    rows = read_series(os.path.join(output, f"{paper.MOVING_SURFACE}.h5")).rows
+    moving = next(line for line in statements if line.startswith("| conclusion (open)"))
+    kappa = [r["condition_number"] for r in rows]
+    assert f"× {max(kappa) / min(kappa):.2f}" in moving and "**answered: " in moving
 
 
 def _run(kappa, lam_min=1.0, lam_max=None, eigenvalues=None, periodic=True):
@@ -78,3 +87,27 @@ def test_a_folder_without_cases_is_one_line(tmp_path, capsys):
     assert paper.main(["--cases", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--cases" in err[0] and str(tmp_path) in err[0]
+
+
+def test_real_sets_decide_and_stand_ins_are_labelled():
+    """With a real ISPH set run, the verdict is the real sets' (the stand-ins are shown, labelled,
+    not judged); without, the stand-ins' as before."""
+    runs = {"cartesian-2d-n101": _run(440.5), "taylor-green-2d-n101": _run(662.0),
+            "taylor-green-sisph-own-volumes-2d-n101": _run(452.4)}
+    finding = paper.disorder_and_kappa(runs)
+    assert finding.verdict == "agrees"  # +2.7 %: the stand-in's +50 % is not judged
+    assert "stand-ins, not ISPH output (not judged): taylor-green-2d-n101 (stand-in" in finding.measured
+    runs["taylor-green-sisph-2d-n101"] = _run(614.5)  # the paper's volume δr² on the same run: +39 %
+    assert paper.disorder_and_kappa(runs).verdict == "partly"
+    del runs["taylor-green-sisph-2d-n101"], runs["taylor-green-sisph-own-volumes-2d-n101"]
+    assert paper.disorder_and_kappa(runs).verdict == "does not agree"
+
+
+def test_the_moving_free_surface_is_judged_by_the_change_of_kappa_along_the_run():
+    rows = [{"time": t, "condition_number": k, "n_surface": 100, "condition_number_error_estimate": 1e-11}
+            for t, k in ((0.0, 855.9), (0.4, 1108.2), (1.25, 255.3))]
+    finding = paper.moving_free_surface({paper.MOVING_SURFACE: {"series": rows}})
+    assert finding.verdict == "answered: significant" and "× 4.34" in finding.measured and "(t = 1.25)" in finding.measured
+    flat = [dict(r, condition_number=500.0 + r["time"]) for r in rows]
+    assert paper.moving_free_surface({paper.MOVING_SURFACE: {"series": flat}}).verdict == "answered: not significant"
+    assert paper.moving_free_surface({}).verdict == "not measured"

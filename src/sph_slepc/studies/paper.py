@@ -6,8 +6,11 @@ file, plots and report, the overlays of its Figs. 8–11 (``output/compare.py``)
 measures, with the criterion that decides "agrees".  The criteria read the paper's words
 ("barely", "slightly", "small") as stated in each row; the numbers are there for the reader to
 judge otherwise.  The paper's own ISPH snapshots (a lid-driven cavity, a Taylor–Green run) are
-not distributed: the shifted and jittered 39 × 39 sets and the 101 × 101 lattice carried by the
-exact Taylor–Green flow stand in for them (read yours with ``kind: file``).
+not distributed; real runs of PySPH stand for them (``REAL_SETS``: its SISPH Taylor–Green run
+and its cavity, committed in ``cases/data/series/``), and decide the verdicts; the sets that stood
+in before (``STAND_INS``: jittered, shifted, and the lattice carried by the exact Taylor–Green
+map) are kept as extra rows, labelled.  A case whose ``particles.path`` names a sequence is run as
+a series (the dam break: the conclusion's moving free surface).
 
 ``--quick`` shrinks every set (for the tests): its numbers are not the paper's.  The runs are
 collective over the communicator; files are written by rank 0.
@@ -29,10 +32,11 @@ PROG = "python -m sph_slepc paper"
 
 #: The overlays: (file stem, title, sets), as the paper's Figs. 8–11.
 FIGURES = [
-    ("fig8-periodic-disorder", "Fig. 8: periodic 39 × 39, Cartesian and disordered",
-     ["cartesian-2d-n39", "disordered-2d-n39", "shifted-2d-n39"]),
-    ("fig9-taylor-green", "Fig. 9: periodic 101 × 101, Cartesian and Taylor–Green",
-     ["cartesian-2d-n101", "taylor-green-2d-n101"]),
+    ("fig8-periodic-disorder", "Fig. 8: periodic 39 × 39, Cartesian and disordered (PySPH's cavity, jittered, shifted)",
+     ["cartesian-2d-n39", "cavity-tvf-2d-n39", "disordered-2d-n39", "shifted-2d-n39"]),
+    ("fig9-taylor-green", "Fig. 9: periodic 101 × 101, Cartesian and Taylor–Green (PySPH's SISPH run, and the exact map)",
+     ["cartesian-2d-n101", "taylor-green-sisph-2d-n101", "taylor-green-sisph-own-volumes-2d-n101",
+      "taylor-green-2d-n101"]),
     ("fig10-free-surface", "Fig. 10: 39 × 39 Cartesian, periodic and free surface",
      ["cartesian-2d-n39", "free-surface-2d-n39", "free-surface-dirichlet-2d-n39"]),
     ("fig11-free-surface-disordered", "Fig. 11: 39 × 39 disordered, periodic and free surface",
@@ -85,6 +89,8 @@ def _quick_case(path: str, folder: str, comm) -> str:
         p = data["particles"]
         if p["kind"] in QUICK_N:
             p["n"] = min(p["n"], QUICK_N[p["kind"]])
+        if p["kind"] == "file" and not os.path.isabs(p["path"]):  # the copy lives elsewhere: its file as it was
+            p["path"] = os.path.join(os.path.dirname(os.path.abspath(path)), p["path"])
         os.makedirs(folder, exist_ok=True)
         with open(out, "w", encoding="utf-8") as fh:
             fh.write(f"# --quick copy of {os.path.basename(path)}: n <= {QUICK_N}\n" + yaml.safe_dump(data, sort_keys=False))
@@ -104,6 +110,9 @@ def run_sets(paths: list[str], output: str, comm, quick: bool = False, log=print
     for path in paths:
         source = _quick_case(path, os.path.join(output, "quick-cases"), comm) if quick else path
         name = os.path.splitext(os.path.basename(path))[0]
+        if _is_series(path):
+            runs.update(_run_series(source, name, output, comm, log))
+            continue
         case = load_case(source, os.path.join(output, f"{name}.h5"))
         check_particles(case)
         t0 = time.perf_counter()
@@ -119,6 +128,37 @@ def run_sets(paths: list[str], output: str, comm, quick: bool = False, log=print
     return runs
 
 
+def _is_series(path: str) -> bool:
+    """Whether the case's ``particles.path`` names a sequence of snapshots (``particles.is_sequence``)."""
+    from ..particles import is_sequence
+
+    with open(path, encoding="utf-8") as fh:
+        p = (yaml.safe_load(fh) or {}).get("particles", {})
+    if p.get("kind") != "file":
+        return False
+    where = p["path"] if os.path.isabs(p["path"]) else os.path.join(os.path.dirname(os.path.abspath(path)), p["path"])
+    return is_sequence(where)
+
+
+def _run_series(path: str, name: str, output: str, comm, log) -> dict:
+    """The series of ``path`` (``studies/series.py``) into ``output/NAME.h5`` with its plots and
+    report; {name: {"series": the rows, ...}} on rank 0."""
+    from ..output.series import read_series
+    from . import series
+
+    out = os.path.join(output, f"{name}.h5")
+    t0 = time.perf_counter()
+    status = series.run_series(series.parse_args([path, "--output", out, "--quiet"]), comm)
+    if status != 0:
+        raise RuntimeError(f"{path}: the series stopped with exit status {status}")
+    if comm.rank != 0:
+        return {}
+    s = read_series(out)
+    log(f"  {name}: a series of {len(s.rows)} snapshots, κ from {min(r['condition_number'] for r in s.rows):.6g} to "
+        f"{max(r['condition_number'] for r in s.rows):.6g} ({time.perf_counter() - t0:.1f} s)")
+    return {name: {"series": s.rows, "case_name": name}}
+
+
 # -- the statements --------------------------------------------------------------------------
 def _ratio(runs, a, b, key="condition_number"):
     return float(runs[a][key]) / float(runs[b][key])
@@ -128,9 +168,15 @@ def _have(runs, *names) -> bool:
     return all(n in runs for n in names)
 
 
+def _scale(run) -> float:
+    """δr² of a run: its eigenvalues times this are those of spacing 1, comparable between sets."""
+    return float(run.get("spacing", 1.0)) ** 2
+
+
 def _spectrum(run) -> np.ndarray | None:
+    """The full spectrum, ascending, as δr²λ."""
     ev = run.get("spectrum", {}).get("eigenvalues")
-    return None if ev is None else np.sort(np.asarray(ev))
+    return None if ev is None else np.sort(np.asarray(ev)) * _scale(run)
 
 
 def _distinct_count(ev: np.ndarray) -> tuple[int, float]:
@@ -141,32 +187,67 @@ def _distinct_count(ev: np.ndarray) -> tuple[int, float]:
     return len(sizes), float(sizes[sizes > 1].sum() / sizes.sum())
 
 
-def disorder_and_kappa(runs) -> Finding:
-    pairs = [(d, c) for d, c in (("disordered-2d-n39", "cartesian-2d-n39"), ("shifted-2d-n39", "cartesian-2d-n39"),
-                                 ("taylor-green-2d-n101", "cartesian-2d-n101")) if _have(runs, d, c)]
+#: The real ISPH sets of §4.2 and the lattices they are compared with: (set, lattice, what it is).
+REAL_SETS = [("taylor-green-sisph-2d-n101", "cartesian-2d-n101", "PySPH SISPH Taylor–Green, t = 0.5, V = δr²"),
+             ("taylor-green-sisph-own-volumes-2d-n101", "cartesian-2d-n101",
+              "the same run, its own volumes m/ρ"),
+             ("cavity-tvf-2d-n39", "cartesian-2d-n39", "PySPH TVF cavity, steady (t = 10), periodic")]
+#: The sets that stood in for the paper's snapshots before real runs: (set, lattice, what it is).
+STAND_INS = [("disordered-2d-n39", "cartesian-2d-n39", "stand-in: jittered lattice"),
+             ("shifted-2d-n39", "cartesian-2d-n39", "stand-in: shifted lattice"),
+             ("taylor-green-2d-n101", "cartesian-2d-n101", "stand-in: exact Taylor–Green map, no shifting")]
+
+
+def _against(runs, pairs, judge) -> tuple[list[str], list[bool]]:
+    """For each (set, lattice, label) run: the text and ``judge(ratio)``."""
     parts, oks = [], []
-    for d, c in pairs:
+    for d, c, label in pairs:
+        if not _have(runs, d, c):
+            continue
         r = _ratio(runs, d, c)
-        oks.append(abs(r - 1) <= BARELY)
-        parts.append(f"{d}: κ = {runs[d]['condition_number']:.6g} against {runs[c]['condition_number']:.6g} "
+        oks.append(judge(r))
+        parts.append(f"{d} ({label}): κ = {runs[d]['condition_number']:.6g} against {runs[c]['condition_number']:.6g} "
                      f"({c}), {100 * (r - 1):+.1f} %")
-    return Finding("§4.2", "Particle disorder barely changes the condition number.", "; ".join(parts),
-                   f"every |κ_disordered/κ_Cartesian − 1| ≤ {BARELY:.0%}", _verdict(oks))
+    return parts, oks
+
+
+def _real_first(real: tuple, stand_in: tuple) -> tuple[str, list[bool]]:
+    """The measured text (real sets, then the stand-ins labelled) and the oks that decide: the
+    real sets' where any ran, else the stand-ins'."""
+    (real_parts, real_oks), (stand_parts, stand_oks) = real, stand_in
+    text = "; ".join(real_parts)
+    if stand_parts:
+        text += ("; " if text else "") + "stand-ins, not ISPH output (not judged" + (")" if real_oks else
+                                                                                   ": no real set run)") + ": " \
+            + "; ".join(stand_parts)
+    return text, real_oks if real_oks else stand_oks
+
+
+def disorder_and_kappa(runs) -> Finding:
+    judge = lambda r: abs(r - 1) <= BARELY  # noqa: E731
+    text, oks = _real_first(_against(runs, REAL_SETS, judge), _against(runs, STAND_INS, judge))
+    return Finding("§4.2", "Particle disorder barely changes the condition number.", text,
+                   f"every |κ_disordered/κ_Cartesian − 1| ≤ {BARELY:.0%} on the real ISPH sets (with the paper's "
+                   "volume δr² and with the run's own m/ρ: the verdict depends on the operator a code solves)",
+                   _verdict(oks))
 
 
 def top_peak(runs) -> Finding:
-    parts, oks = [], []
     cart = _spectrum(runs.get("cartesian-2d-n39", {})) if "cartesian-2d-n39" in runs else None
-    for d in ("disordered-2d-n39", "shifted-2d-n39"):
+    real, stand = ([], []), ([], [])
+    for d, label in (("cavity-tvf-2d-n39", "PySPH cavity"), ("disordered-2d-n39", "stand-in: jittered"),
+                     ("shifted-2d-n39", "stand-in: shifted")):
         ev = _spectrum(runs[d]) if d in runs else None
         if ev is None or cart is None:
             continue
         top = cart[-1]
         above = float(np.mean(ev > top))
-        oks.append(0.0 < above <= SMALL_FRACTION)
-        parts.append(f"{d}: {100 * above:.2f} % of the eigenvalues above the Cartesian λ_max = {top:.6g}, "
-                     f"up to {ev[-1]:.6g} ({100 * (ev[-1] / top - 1):+.2f} %)")
-    return Finding("§4.2", "Disorder makes a small peak at the top of the spectrum.", "; ".join(parts) or "no full spectra",
+        into = real if label.startswith("PySPH") else stand
+        into[1].append(0.0 < above <= SMALL_FRACTION)
+        into[0].append(f"{d} ({label}): {100 * above:.2f} % of the eigenvalues above the Cartesian δr²λ_max = {top:.6g}, "
+                       f"up to {ev[-1]:.6g} ({100 * (ev[-1] / top - 1):+.2f} %)")
+    text, oks = _real_first(real, stand)
+    return Finding("§4.2", "Disorder makes a small peak at the top of the spectrum.", text or "no full spectra",
                    f"some, and at most {SMALL_FRACTION:.0%}, of the eigenvalues beyond the Cartesian λ_max", _verdict(oks))
 
 
@@ -175,7 +256,7 @@ PLATEAU_QUANTILE = 0.75
 
 
 def _quantile(run, q: float) -> float | None:
-    """The q-quantile of the spectrum: from the full spectrum, or from the KPM density's integral."""
+    """The q-quantile of the spectrum as δr²λ: from the full spectrum, or the KPM density's integral."""
     ev = _spectrum(run)
     if ev is not None:
         return float(np.quantile(ev, q))
@@ -184,7 +265,7 @@ def _quantile(run, q: float) -> float | None:
         return None
     x, rho = np.asarray(density["x"]), np.clip(np.asarray(density["density"]), 0.0, None)
     cdf = np.r_[0.0, np.cumsum(0.5 * (rho[1:] + rho[:-1]) * np.diff(x))]
-    return float(np.interp(q, cdf / cdf[-1], x))
+    return float(np.interp(q, cdf / cdf[-1], x)) * _scale(run)
 
 
 def _exact_quantile(run, q: float) -> float | None:
@@ -198,25 +279,34 @@ def _exact_quantile(run, q: float) -> float | None:
 
     kernel = make_kernel(str(run["kernel"]), int(run["dim"]), float(run["h_over_dr"]), float(run["spacing"]))
     return float(np.quantile(theory.exact_spectrum(kernel, Lattice(dim=int(run["dim"]), n=int(t["n"]),
-                                                                  spacing=float(run["spacing"]))), q))
+                                                                  spacing=float(run["spacing"]))), q)) * _scale(run)
 
 
 def taylor_green_plateau(runs) -> Finding:
     statement = "The Taylor–Green set lowers the plateau slightly."
-    if not _have(runs, "taylor-green-2d-n101", "cartesian-2d-n101"):
-        return Finding("§4.2", statement, "not run", "", "not measured")
     q = PLATEAU_QUANTILE
-    tg, cart = _quantile(runs["taylor-green-2d-n101"], q), _quantile(runs["cartesian-2d-n101"], q)
-    if tg is None or cart is None:
-        return Finding("§4.2", statement, "no spectrum or density", "", "not measured")
+    cart = _quantile(runs["cartesian-2d-n101"], q) if "cartesian-2d-n101" in runs else None
+    if cart is None:
+        return Finding("§4.2", statement, "no Cartesian 101 × 101 spectrum or density", "", "not measured")
     exact = _exact_quantile(runs["cartesian-2d-n101"], q)
     check = "" if exact is None else f" (exact (20): {exact:.4g}, so the spectra resolve it to {abs(cart - exact):.1g})"
-    r = tg / cart
+    real, stand = ([], []), ([], [])
+    for name, label in (("taylor-green-sisph-2d-n101", "PySPH SISPH, V = δr²"),
+                        ("taylor-green-sisph-own-volumes-2d-n101", "PySPH SISPH, m/ρ"),
+                        ("taylor-green-2d-n101", "stand-in: exact map")):
+        tg = _quantile(runs[name], q) if name in runs else None
+        if tg is None:
+            continue
+        into = stand if label.startswith("stand-in") else real
+        into[1].append(1.0 - BARELY <= tg / cart < 1.0)
+        into[0].append(f"{name} ({label}): δr²λ = {tg:.4g}, {100 * (tg / cart - 1):+.1f} %")
+    if not (real[0] or stand[0]):
+        return Finding("§4.2", statement, "no Taylor–Green spectrum or density", "", "not measured")
+    text, oks = _real_first(real, stand)
     return Finding("§4.2", statement,
-                   f"{q:.0%} of the eigenvalues lie below δr²λ = {tg:.4g} (Taylor–Green) against {cart:.4g} "
-                   f"(Cartesian){check}: {100 * (r - 1):+.1f} %",
+                   f"{q:.0%} of the eigenvalues lie below δr²λ = {cart:.4g} on the Cartesian lattice{check}; " + text,
                    f"the plateau's level (the {q:.0%} quantile of the spectrum) lower, by at most {BARELY:.0%}",
-                   _verdict([1.0 - BARELY <= r < 1.0]))
+                   _verdict(oks))
 
 
 def free_surface_steps(runs) -> Finding:
@@ -304,6 +394,33 @@ def walls(runs) -> Finding:
                    "factors are shown, not judged)", verdict)
 
 
+#: The conclusion's moving free surface: the series that answers it.
+MOVING_SURFACE = "dam-break-sisph-2d"
+
+
+def moving_free_surface(runs) -> Finding:
+    """The conclusion's open point, realistic flows with a moving free surface: κ(t) along a real
+    run (every snapshot certified), judged: a change beyond ``BARELY`` along the run is significant."""
+    statement = "Realistic flows with a moving free surface are left to future work."
+    run = runs.get(MOVING_SURFACE)
+    if run is None or not run.get("series"):
+        return Finding("conclusion (open)", statement, "no moving-free-surface series run", "", "not measured")
+    rows = run["series"]
+    kappa = np.array([r["condition_number"] for r in rows])
+    surface = np.array([r["n_surface"] for r in rows])
+    hi, lo = rows[int(np.argmax(kappa))], rows[int(np.argmin(kappa))]
+    measured = (f"{MOVING_SURFACE} (PySPH SISPH dam break, p = 0 on the surface found per snapshot, extrapolated "
+                f"walls), {len(rows)} snapshots t = {rows[0]['time']:g}…{rows[-1]['time']:g} s: κ from "
+                f"{lo['condition_number']:.5g} (t = {lo['time']:g}) to {hi['condition_number']:.5g} "
+                f"(t = {hi['time']:g}), × {kappa.max() / kappa.min():.2f}; κ(t = 0) = {kappa[0]:.5g}; surface "
+                f"particles {surface.min()}…{surface.max()}; largest relative error estimate "
+                f"{max(r['condition_number_error_estimate'] for r in rows):.1e}")
+    significant = kappa.max() / kappa.min() - 1.0 > BARELY
+    return Finding("conclusion (open)", statement, measured,
+                   f"κ along the run changes by more than {BARELY:.0%}: the surface's motion matters",
+                   "answered: significant" if significant else "answered: not significant")
+
+
 def kappa_scaling(quick: bool = False) -> Finding:
     """Fitted exponent p of κ ∝ n^p from the exact spectrum (20) of periodic lattices."""
     from .. import theory
@@ -336,14 +453,18 @@ def kappa_scaling(quick: bool = False) -> Finding:
 
 def findings(runs: dict, quick: bool = False) -> list[Finding]:
     return [disorder_and_kappa(runs), top_peak(runs), taylor_green_plateau(runs), free_surface_steps(runs),
-            intermediate_drop(runs), free_surface_extremes(runs), walls(runs), kappa_scaling(quick)]
+            intermediate_drop(runs), free_surface_extremes(runs), walls(runs), moving_free_surface(runs),
+            kappa_scaling(quick)]
 
 
 # -- the document ------------------------------------------------------------------------------
 def sets_table(runs: dict) -> list[str]:
     rows = ["| set | N | boundaries | λ_min δr² | λ_max δr² | κ | κ exact (20) | (36) | (48) |",
             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    labels = {d: label for d, _, label in REAL_SETS + STAND_INS}
     for name, r in runs.items():
+        if "series" in r:
+            continue  # its own row in the statements, and its report
         s2 = float(r.get("spacing", 1.0)) ** 2
         t = r.get("theory", {})
         bound = "periodic" if r.get("periodic") else f"free surface ({r.get('free_surface', 'neumann')})"
@@ -355,7 +476,8 @@ def sets_table(runs: dict) -> list[str]:
             v = t.get(key, r.get(key))
             return "—" if v is None or not np.isfinite(float(v)) else f"{float(v) * scale:.{digits}g}"
 
-        rows.append(f"| [{name}]({name}.md) | {r['n_particles']} | {bound} | {float(r['lambda_min']) * s2:.8g} | "
+        shown = f"[{name}]({name}.md)" + (f" ({labels[name]})" if name in labels else "")
+        rows.append(f"| {shown} | {r['n_particles']} | {bound} | {float(r['lambda_min']) * s2:.8g} | "
                     f"{float(r['lambda_max']) * s2:.8g} | {float(r['condition_number']):.8g} | {g('condition_number_exact')} | "
                     f"{g('condition_number_eq36', digits=6)} | {g('condition_number_eq48', digits=6)} |")
     return rows
@@ -436,8 +558,10 @@ def write_study(runs: dict, found: list[Finding], output: str, figures: list[tup
              f"sph_slepc {meta['version']}, {meta['date']}, {meta['ranks']} MPI rank(s), {meta['seconds']:.0f} s"
              + (" — **--quick: reduced sizes, not the paper's numbers**" if meta["quick"] else "") + ".", "",
              "Wendland C2, h/δr = 2 unless a set says otherwise. The paper's ISPH snapshots are not distributed; "
-             "the shifted and jittered 39 × 39 sets and the 101 × 101 lattice carried by the exact Taylor–Green "
-             "flow (t = 0.2 L/U) stand in for them. Each set links its report.", "",
+             "real PySPH runs stand for them (its SISPH Taylor–Green run at t = 0.5 and its TVF cavity at steady "
+             "state, docs/real-runs.md) and decide the verdicts; the sets that stood in before (jittered and "
+             "shifted 39 × 39 lattices, the 101 × 101 lattice carried by the exact Taylor–Green map to "
+             "t = 0.2 L/U) are kept as rows labelled stand-in. Each set links its report.", "",
              "## The paper's statements and what this tool finds", "",
              "| § | the paper | measured here | criterion | verdict |", "| --- | --- | --- | --- | --- |"]
     for f in found:
