@@ -1,5 +1,5 @@
-"""Many ranks, same answers: one case run by ``mpiexec -n P python -m sph_slepc`` for P = 1, 3 and
-8 (oversubscribed on a small machine) gives the same κ, λ's and error estimates, for a periodic
+"""Many ranks, same answers: one case run by ``mpiexec -n P python -m sph_slepc`` for P = 1, 2, 3,
+4 and 8 (oversubscribed on a small machine) gives the same κ, λ's and error estimates, for a periodic
 lattice, a free surface with p = 0, a tank with mirror walls, a box with extrapolated walls (a
 non-symmetric operator: κ_eig and κ₂) and a particle file.  Each rank count splits the set at
 other particles, so halos, surface detection, wall images and the reductions all cross rank
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(
     reason="subprocess tests run in the serial pass only",
 )
 
-RANKS = (1, 3, 8)
+RANKS = (1, 2, 3, 4, 8)
 TOL = 1e-10
 DATA = os.path.join(os.path.dirname(__file__), "..", "cases", "data")
 LATTICE = {"kind": "lattice", "dim": 2, "jitter": 0.2}
