@@ -15,6 +15,21 @@ import numpy as np
 OUT_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "out")
 
 
+def run_child(cmd: list, env: dict, src: str, cwd: str, what: str, tail: int = 400):
+    """Run ``cmd`` with ``src`` first on its PYTHONPATH (that checkout's package); (the finished
+    process, its wall seconds), or SystemExit naming ``what`` and the end of its stderr."""
+    import subprocess
+
+    env = dict(env)
+    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=cwd)
+    seconds = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{what} failed (exit {proc.returncode}): {proc.stderr.strip()[-tail:]}")
+    return proc, seconds
+
+
 def out_path(name: str) -> str:
     """``benchmarks/out/NAME``, the folder made if missing (it is gitignored)."""
     os.makedirs(OUT_DIR, exist_ok=True)

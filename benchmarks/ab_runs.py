@@ -18,14 +18,13 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
+from _util import run_child  # noqa: E402
 from scaling import child_env  # noqa: E402
 
 #: The watcher: runs its arguments and prints the peak resident KiB of its largest descendant.
@@ -40,19 +39,12 @@ def run_once(tree: str | None, case: str, ranks: int, mpiexec: str, extra: list[
     """One run of ``case`` by the sources under ``tree`` (None: this checkout's)."""
     import h5py
 
-    env = child_env()
     src = os.path.join(tree, "src") if tree else os.path.join(os.path.dirname(HERE), "src")
-    env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "run.h5")
         cmd = [sys.executable, "-c", WATCHER, *mpiexec.split(), "-n", str(ranks), sys.executable, "-m",
                "sph_slepc", case, "--output", out, "--quiet", *extra]
-        t0 = time.perf_counter()
-        proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tmp)
-        wall = time.perf_counter() - t0
-        if proc.returncode != 0:
-            raise SystemExit(f"ab_runs: {case} by {tree or 'this checkout'} failed (exit {proc.returncode}): "
-                             f"{proc.stderr.strip()[-400:]}")
+        proc, wall = run_child(cmd, child_env(), src, tmp, f"ab_runs: {case} by {tree or 'this checkout'}")
         peak_kib = int(proc.stderr.strip().splitlines()[-1])
         with h5py.File(out, "r") as f:
             timings = dict(f["solver/timings"].attrs)

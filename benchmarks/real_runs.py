@@ -12,9 +12,9 @@ benchmarks/out/real-runs.{json,md}; with ``--surface-plots`` a PNG per Dirichlet
 the fluid and wall particles with the surface particles the run found.
 
 ``--paper-kernel`` adds, for the Taylor–Green series, the first and last snapshots with the
-paper's operator (Wendland C2 at h/δr = 2, uniform volumes δr²) instead of the run's own kernel:
-the snapshot's positions written to a temporary CSV (x, y), since a PySPH file's own h (= δr,
-hdx = 1) is checked against the case's h and refuses h/δr = 2.
+paper's operator (Wendland C2 at h/δr = 2, uniform volumes δr²) instead of the run's own kernel,
+with ``particles.file_h: ignore`` (a PySPH file's own h, = δr here, is otherwise checked against
+the case's h and refuses h/δr = 2).
 """
 from __future__ import annotations
 
@@ -23,17 +23,15 @@ import copy
 import glob
 import json
 import os
-import subprocess
 import sys
 import tempfile
-import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SERIES_CASES = os.path.join(ROOT, "cases", "series")
 sys.path.insert(0, HERE)
 
-from _util import out_path  # noqa: E402
+from _util import out_path, run_child  # noqa: E402
 from scaling import child_env  # noqa: E402
 
 
@@ -71,15 +69,9 @@ def run_one(case_path: str, data: dict, snapshot: str, ranks: int, mpiexec: str,
     with open(case_copy, "w") as fh:
         yaml.safe_dump(one, fh, sort_keys=False)
     out = os.path.join(tmp, "run.h5")
-    env = child_env()
-    env["PYTHONPATH"] = os.path.join(ROOT, "src") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     cmd = [*mpiexec.split(), "-n", str(ranks), sys.executable, "-m", "sph_slepc", case_copy, "--output", out, "--quiet"]
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=tmp)
-    seconds = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise SystemExit(f"real_runs: {case_path} on {os.path.basename(snapshot)} failed (exit {proc.returncode}): "
-                         f"{proc.stderr.strip()[-600:]}")
+    _, seconds = run_child(cmd, child_env(), os.path.join(ROOT, "src"), tmp,
+                           f"real_runs: {case_path} on {os.path.basename(snapshot)}", tail=600)
     t, count = snapshot_time(time_of or snapshot)
     with h5py.File(out, "r") as f:
         a = f.attrs
@@ -103,18 +95,13 @@ def run_one(case_path: str, data: dict, snapshot: str, ranks: int, mpiexec: str,
 
 
 def paper_kernel_row(case_path: str, data: dict, snapshot: str, ranks: int, mpiexec: str, tmp: str) -> dict:
-    """The snapshot's positions as a CSV, run with the paper's Wendland C2 at h/δr = 2 and V = δr²."""
-    import h5py
-    import numpy as np
-
-    with h5py.File(snapshot, "r") as f:
-        x, y = f["particles/fluid/arrays/x"][()], f["particles/fluid/arrays/y"][()]
-    csv = os.path.join(tmp, os.path.splitext(os.path.basename(snapshot))[0] + ".csv")
-    np.savetxt(csv, np.c_[x, y], delimiter=",", header="x,y", comments="", fmt="%.17g")
+    """The snapshot run with the paper's Wendland C2 at h/δr = 2 and V = δr² (``file_h: ignore``:
+    the run's own h = δr is not the case's)."""
     paper = copy.deepcopy(data)
     paper["particles"]["volumes"] = "uniform"
+    paper["particles"]["file_h"] = "ignore"
     paper["kernel"] = {"name": "wendland-c2", "h_over_dr": 2.0}
-    row = run_one(case_path, paper, csv, ranks, mpiexec, tmp, time_of=snapshot)
+    row = run_one(case_path, paper, snapshot, ranks, mpiexec, tmp)
     row["case"] += " (Wendland C2, h/δr = 2, V = δr²)"
     return row
 
