@@ -49,6 +49,23 @@ def test_jitter_is_reproducible_whatever_the_subset_asked():
     assert not np.array_equal(everything, Lattice(2, 70, jitter=0.2, seed=8).positions(np.arange(4900)))
 
 
+def test_jitter_of_an_index_is_its_blocks_stream_in_any_order():
+    # the reference draws each block of 4096 indices' stream itself (a unit ball's point:
+    # a normal direction scaled by u^(1/d)), for indices unsorted, repeated and over many blocks
+    lat = Lattice(2, 300, jitter=0.25, seed=3)
+    rng = np.random.default_rng(11)
+    indices = np.r_[rng.integers(0, lat.n_particles, 3000), 89999, 0, 4096, 4095, 4096, np.arange(40000, 41000)]
+    perfect = Lattice(2, 300).positions(indices)
+    want = np.empty((len(indices), 2))
+    for k, index in enumerate(indices):
+        stream = np.random.default_rng([3, int(index) // 4096])
+        direction = stream.standard_normal((4096, 2))
+        radius = stream.random(4096) ** 0.5
+        a = int(index) % 4096
+        want[k] = direction[a] * (radius[a] / np.sqrt(direction[a] @ direction[a]))
+    np.testing.assert_array_equal(lat.positions(indices), np.mod(perfect + 0.25 * want, lat.box))
+
+
 @pytest.mark.parametrize("periodic,jitter", [(True, 0.0), (False, 0.0), (True, 0.3), (False, 0.3)])
 def test_neighbour_candidates_contain_every_neighbour(periodic, jitter):
     lat = Lattice(2, 12, periodic=periodic, jitter=jitter, seed=1)

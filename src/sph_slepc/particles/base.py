@@ -44,15 +44,23 @@ def uniform_ball(rng: np.random.Generator, count: int, dim: int) -> np.ndarray:
 def indexed_random(key: tuple, indices: np.ndarray, draw) -> np.ndarray:
     """Random values attached to global indices: ``draw(rng, m)`` gives m rows from the stream
     keyed by ``key + (block,)`` for each block of 4096 indices, so the value at an index does
-    not depend on which rank asks for it."""
+    not depend on which rank asks for it.  The indices are grouped by block once (a sort,
+    none when they are in order), not by a mask over all of them for each block: that was
+    O(N²/4096), 34 s for 5 · 10⁶ indices (one rank's rows at 2-D N = 10⁷) against 0.6 s at 10⁶."""
     indices = np.asarray(indices, dtype=np.int64)
+    if len(indices) == 0:
+        return draw(np.random.default_rng([*key, 0]), 0)
     blocks = indices // _JITTER_BLOCK
-    out = draw(np.random.default_rng([*key, 0]), 0) if len(indices) == 0 else None
-    for block in np.unique(blocks):
-        table = draw(np.random.default_rng([*key, int(block)]), _JITTER_BLOCK)
+    order = None if np.all(blocks[1:] >= blocks[:-1]) else np.argsort(blocks, kind="stable")
+    grouped = blocks if order is None else blocks[order]
+    edges = np.flatnonzero(np.r_[True, grouped[1:] != grouped[:-1], True])
+    out = None
+    for lo, hi in zip(edges[:-1].tolist(), edges[1:].tolist()):
+        block = int(grouped[lo])
+        table = draw(np.random.default_rng([*key, block]), _JITTER_BLOCK)
         if out is None:
             out = np.empty((len(indices),) + table.shape[1:], dtype=table.dtype)
-        sel = blocks == block
+        sel = slice(lo, hi) if order is None else order[lo:hi]
         out[sel] = table[indices[sel] - block * _JITTER_BLOCK]
     return out
 
