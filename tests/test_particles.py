@@ -264,3 +264,26 @@ def test_the_rows_diagonal_is_the_matrix_diagonal():
     cand = lat.neighbour_candidates(s, e, kernel.support_radius)
     rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)), lat.positions(cand), cand, N, lat.box)
     np.testing.assert_array_equal(rows.diagonal(), rows.to_scipy().toarray()[:, s:e].diagonal())
+
+
+@pytest.mark.parametrize("walls,volumes", [(False, False), (True, False), (False, True)])
+def test_the_diagonal_the_assembly_keeps_is_the_matrix_diagonal(walls, volumes):
+    # -L and P_ρ, mirror walls (images summed into one column) and per-particle volumes: the
+    # diagonal kept from the assembly is the one in the matrix, bit for bit
+    from sph_slepc.operator.walls import image_walls
+
+    lat = Lattice(2, 12, periodic=not walls, jitter=0.2, seed=5, wall_model="mirror" if walls else None,
+                  wall_sides=("x-", "x+", "y-", "y+") if walls else ())
+    kernel = make_kernel("wendland-c2", 2, 2.0)
+    N = lat.n_particles
+    s, e = ownership_range(N, 0, 2)
+    cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+    extra = {}
+    if volumes:
+        v = np.random.default_rng(2).uniform(0.8, 1.2, N)
+        extra = {"own_volumes": v[s:e], "source_volumes": v[cand]}
+    rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)), lat.positions(cand), cand, N,
+                         lat.box, truncation_radius=2.4, walls=image_walls(lat.walls), **extra)
+    for r in (rows, rows.truncated):
+        assert r.diagonal_values is not None
+        np.testing.assert_array_equal(r.diagonal(), r.to_scipy().toarray()[:, s:e].diagonal())

@@ -57,6 +57,7 @@ class LocalRows:
     null_weights: np.ndarray | None = None  # V_a^½ of the own rows (per-particle volumes), else None
     handed_to_petsc: bool = False
     truncated: "LocalRows | None" = None  # the rows of P_ρ (``assemble_rows``' ``truncation_radius``)
+    diagonal_values: np.ndarray | None = None  # the diagonal as the assembly wrote it, else None
 
     @property
     def n_rows(self) -> int:
@@ -72,7 +73,11 @@ class LocalRows:
                                       self.off_indptr, self.off_indices, self.off_data))
 
     def diagonal(self) -> np.ndarray:
-        """The diagonal entries of the own rows (from the diagonal block, local columns)."""
+        """The diagonal entries of the own rows: as the assembly wrote them, or found in the
+        diagonal block (a pass over every non-zero with a row index each: 24 s and 1.2 GB a rank
+        at 2-D N = 10⁷, where the stored copy costs 8 bytes a row)."""
+        if self.diagonal_values is not None:
+            return self.diagonal_values
         own = np.repeat(np.arange(self.n_rows, dtype=self.diag_indices.dtype), np.diff(self.diag_indptr))
         on_diagonal = self.diag_indices == own
         out = np.zeros(self.n_rows)
@@ -212,9 +217,11 @@ class _SplitRows:
         self.off_ptr = np.zeros(n_rows + 1, dtype=np.int64)
         self.diag_j, self.diag_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
         self.off_j, self.off_v = _Growing(INDEX_DTYPE), _Growing(np.float64)
+        self.diagonal = np.empty(n_rows)
 
     def add(self, start: int, stop: int, part) -> None:
-        d_cnt, d_col, d_val, o_cnt, o_col, o_val = part
+        d_cnt, d_col, d_val, o_cnt, o_col, o_val, diagonal = part
+        self.diagonal[start:stop] = diagonal
         if start == 0:  # room for the whole rank, in both blocks: the first rows may lie on the
             # rank's edge (most of their pairs off the rank) or on a free surface's corner (an
             # eighth of the pairs in 3-D: the arrays grew by copies, 1.7 × the peak of a periodic
@@ -237,7 +244,7 @@ class _SplitRows:
             row_start, n_global,
             self.diag_ptr.astype(INDEX_DTYPE), self.diag_j.final(), self.diag_v.final(),
             self.off_ptr.astype(INDEX_DTYPE), self.off_j.final(), self.off_v.final(),
-            null_weights=null_weights,
+            null_weights=null_weights, diagonal_values=self.diagonal,
         )
 
 
@@ -245,8 +252,8 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
                 truncation_radius=None):
     """Rows ``first_row ..`` of -L (or S) split into the diagonal block (per-row counts, local
     columns, values; the diagonal entry included) and the off-diagonal block (counts, global
-    columns, values), columns sorted within each row; a list of that one split, and with
-    ``truncation_radius`` the split of P_ρ's rows after it."""
+    columns, values), columns sorted within each row, and the rows' diagonal entries; a list of
+    that one split, and with ``truncation_radius`` the split of P_ρ's rows after it."""
     n = len(targets)
     i, j, r = tree.pairs_within(targets)
     col = tree.index[j]
@@ -288,7 +295,7 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
         diagonal = -np.bincount(row, weights=value, minlength=n)  # exactly minus the row sum
     value[on_diagonal] = diagonal
     local = (col >= own_start) & (col < own_end)
-    splits = [_split(row, col, value, local, n, own_start)]
+    splits = [_split(row, col, value, local, n, own_start) + (value[on_diagonal],)]
     if inside is not None:  # P_ρ: the entries within ρ and the diagonal, which is their own
         kept = np.flatnonzero(inside | on_diagonal)
         row, col, local, on_diagonal = row[kept], col[kept], local[kept], on_diagonal[kept]
@@ -297,7 +304,7 @@ def _block_rows(kernel, volume, first_row, targets, tree: SourceTree, own_start,
             off = ~on_diagonal
             diagonal_inside = -np.bincount(row[off], weights=value[off], minlength=n)
         value[on_diagonal] = diagonal_inside
-        splits.append(_split(row, col, value, local, n, own_start))
+        splits.append(_split(row, col, value, local, n, own_start) + (value[on_diagonal],))
     return splits
 
 
@@ -320,10 +327,18 @@ def rows_of_range(particles, kernel: Kernel, start: int, end: int,
         "own_volumes": particles.volumes(np.arange(start, end)),
         "source_volumes": particles.volumes(candidates),
     }
+    source_positions = particles.positions(candidates)
+    # the candidates are sorted and hold the own particles: their positions are a slice of the
+    # sources' (one call of ``positions`` fewer: 1.7 s a rank at 2-D N = 10⁷ with jitter)
+    first = int(np.searchsorted(candidates, start))
+    if first + end - start <= len(candidates) and np.array_equal(candidates[first:first + end - start],
+                                                                  np.arange(start, end)):
+        own_positions = source_positions[first:first + end - start]
+    else:
+        own_positions = particles.positions(np.arange(start, end))
     return assemble_rows(
-        kernel, uniform, start, particles.positions(np.arange(start, end)),
-        particles.positions(candidates), candidates, particles.n_particles, particles.box, **volumes,
-        truncation_radius=truncation_radius, walls=image_walls(particles.walls),
+        kernel, uniform, start, own_positions, source_positions, candidates, particles.n_particles,
+        particles.box, **volumes, truncation_radius=truncation_radius, walls=image_walls(particles.walls),
     )
 
 
