@@ -33,6 +33,8 @@ Rows, every one on the SAME matrix -L of the same positions (``solve.petsc.matri
   says so and keeps the error it reached).  LOBPCG's tol is an absolute residual (of every
   block vector): it gets tol × mean(diag).  PyAMG is optional: without it the row is
   skipped with a message.
+* ``lobpcg-pyamg-arpack``: the same λ_min, λ_max by ARPACK (``eigsh``, which='LA'), as in
+  ``arpack-*``: the strongest peer at 2-D N = 10⁶ (``--sets jittered --n 1000``).
 
 The SciPy peers run on rank 0 (they are serial; other ranks sleep meanwhile).  A peer's *total* is its
 solves plus the median time of ``assemble_matrix`` (it needs the matrix too); the ratios compare
@@ -74,9 +76,10 @@ from sph_slepc.pipeline import run_case  # noqa: E402
 from sph_slepc.solve.petsc.matrix import assemble_matrix  # noqa: E402
 
 #: The issue's targets: project / peer at equal or better κ error, per set.
-TARGETS = {"jittered": {"slepc-defaults": 0.1, "arpack-si": 1 / 30, "arpack-pinned": 1 / 30},
+TARGETS = {"jittered": {"slepc-defaults": 0.1, "arpack-si": 1 / 30, "arpack-pinned": 1 / 30,
+                        "lobpcg-pyamg-arpack": 0.1},
            "lattice": {"slepc-defaults": 0.2, "arpack-si": 0.1, "arpack-pinned": 0.1}}
-PEERS = ("slepc-defaults", "arpack-si", "arpack-pinned", "lobpcg-pyamg")
+PEERS = ("slepc-defaults", "arpack-si", "arpack-pinned", "lobpcg-pyamg", "lobpcg-pyamg-arpack")
 
 
 # -- the peers: each returns {"lambda_min", "lambda_max", "matmult_min", "matmult_max", "note"} --
@@ -192,7 +195,7 @@ def peer_arpack_pinned(mat, A, tol):
             "note": ""}
 
 
-def peer_lobpcg_pyamg(mat, A, tol, block=4, max_it_min=200, max_it_max=5000):
+def peer_lobpcg_pyamg(mat, A, tol, block=4, max_it_min=200, max_it_max=5000, top="lobpcg"):
     import pyamg
     from scipy.sparse.linalg import lobpcg
 
@@ -217,16 +220,26 @@ def peer_lobpcg_pyamg(mat, A, tol, block=4, max_it_min=200, max_it_max=5000):
         vals, _ = lobpcg(a_min.op, rng.standard_normal((n, block)), M=M, Y=Y, tol=tol * scale,
                          maxiter=max_it_min, largest=False)
         lmin = float(np.min(vals))
-        a_max = _Counted(n, A.dot)
-        vals, _ = lobpcg(a_max.op, rng.standard_normal((n, 1)), tol=tol * scale, maxiter=max_it_max,
-                         largest=True)
-        lmax = float(np.max(vals))
+        if top == "arpack":
+            lmax, matmult_max = _arpack_max(A, tol)
+        else:
+            a_max = _Counted(n, A.dot)
+            vals, _ = lobpcg(a_max.op, rng.standard_normal((n, 1)), tol=tol * scale, maxiter=max_it_max,
+                             largest=True)
+            lmax, matmult_max = float(np.max(vals)), a_max.calls
     notes += sorted({str(w.message).splitlines()[0][:80] for w in caught})
-    return {"lambda_min": lmin, "lambda_max": lmax, "matmult_min": a_min.calls, "matmult_max": a_max.calls,
+    return {"lambda_min": lmin, "lambda_max": lmax, "matmult_min": a_min.calls, "matmult_max": matmult_max,
             "note": "; ".join([f"{vcycles['n']} V-cycles, {len(ml.levels)} levels"] + notes)}
 
 
-SCIPY_PEERS = {"arpack-si": peer_arpack_si, "arpack-pinned": peer_arpack_pinned, "lobpcg-pyamg": peer_lobpcg_pyamg}
+def peer_lobpcg_pyamg_arpack(mat, A, tol, **lobpcg_kw):
+    """``lobpcg-pyamg``'s λ_min (LOBPCG + PyAMG smoothed aggregation) with λ_max by ARPACK
+    (``eigsh``, which='LA'), the strongest serial peer of both ends."""
+    return peer_lobpcg_pyamg(mat, A, tol, top="arpack", **lobpcg_kw)
+
+
+SCIPY_PEERS = {"arpack-si": peer_arpack_si, "arpack-pinned": peer_arpack_pinned, "lobpcg-pyamg": peer_lobpcg_pyamg,
+               "lobpcg-pyamg-arpack": peer_lobpcg_pyamg_arpack}
 
 
 # -- running -----------------------------------------------------------------------------------
@@ -254,7 +267,7 @@ def run_peer(comm, peer, mat, A, tol, lobpcg_kw=None):
         answer = None
         if comm.rank == 0:
             try:
-                answer = SCIPY_PEERS[peer](mat, A, tol, **(lobpcg_kw if peer == "lobpcg-pyamg" else {}))
+                answer = SCIPY_PEERS[peer](mat, A, tol, **(lobpcg_kw if peer.startswith("lobpcg") else {}))
             except Exception as exc:  # a peer that fails is a result, not a crash of the benchmark
                 answer = {"lambda_min": np.nan, "lambda_max": np.nan, "matmult_min": None,
                           "matmult_max": None, "note": f"failed: {type(exc).__name__}: {exc}"[:200]}
@@ -278,13 +291,20 @@ def run_project(comm, case):
             "stages_s": dict(res.timings)}, seconds
 
 
-def reference(comm, label, case, mat, kernel, say):
+def reference(comm, label, case, mat, kernel, say, args=None):
     """(λ_min, λ_max, where from) of the set."""
     particles = case.particles
     if particles.is_perfect_periodic_lattice:
         s = theory.lattice_summary(kernel, particles)
         return s["lambda_min_exact"], s["lambda_max_exact"], "exact, Eq. (20)"
     t0 = time.perf_counter()
+    if args is not None and args.reference == "project":
+        tol = args.reference_tol
+        res = run_case(_util.make_case(particles.dim, particles.n, particles.jitter, tol, case.kernel.name,
+                                       case.kernel.h_over_dr, name=label), comm, quiet=True)
+        est = res.condition_number_error_estimate
+        return res.lambda_min, res.lambda_max, (f"the project's whole run at tol {tol:g}, κ's relative error "
+                                                f"estimate {est:.1e} ({time.perf_counter() - t0:.1f} s)")
     const = constant_vector(mat)
     lmin, _, n1 = slepc_defaults_solve(mat, "smallest", 1e-12, [const], ncv=64, max_it=100000)
     lmax, _, n2 = slepc_defaults_solve(mat, "largest", 1e-12, ncv=64, max_it=100000)
@@ -315,7 +335,7 @@ def bench_set(comm, label, case, args, say):
         m.destroy()
     assembly_s = _util.median(t_asm)
     A = _util.gather_csr(mat)
-    ref_min, ref_max, ref_where = reference(comm, label, case, mat, kernel, say)
+    ref_min, ref_max, ref_where = reference(comm, label, case, mat, kernel, say, args)
     ref_kappa = ref_max / ref_min
     floor = max(1e-14, 10 * ref_kappa * np.finfo(float).eps)
     nnz = comm.bcast(A.nnz if comm.rank == 0 else None, root=0)
@@ -435,7 +455,8 @@ def pareto_plot(rows, path, title):
     sets = [s for s in ("lattice", "jittered") if any(r["set"] == s for r in rows)]
     fig, axes = plt.subplots(1, len(sets), figsize=(6.2 * len(sets), 4.8), squeeze=False)
     style = {"project": ("o", "C3"), "slepc-defaults": ("s", "C0"), "arpack-si": ("^", "C1"),
-             "arpack-pinned": ("v", "C2"), "lobpcg-pyamg": ("D", "C4")}
+             "arpack-pinned": ("v", "C2"), "lobpcg-pyamg": ("D", "C4"),
+             "lobpcg-pyamg-arpack": ("P", "C5")}
     for ax, s in zip(axes[0], sets):
         for peer, (marker, colour) in style.items():
             pts = [r for r in rows if r["set"] == s and r["peer"] == peer and np.isfinite(r["total_s"])]
@@ -476,6 +497,11 @@ def main():
     ap.add_argument("--peers", default=",".join(PEERS), help=f"subset of {','.join(PEERS)}")
     ap.add_argument("--sets", default="lattice,jittered")
     ap.add_argument("--lobpcg-block", type=int, default=4, help="LOBPCG block size for λ_min")
+    ap.add_argument("--reference", default="slepc", choices=("slepc", "project"),
+                    help="the jittered set's reference: SLEPc at residual 1e-12 (default), or the project's "
+                         "whole run at tol --reference-tol, certified by its own error estimates (N = 10⁶, "
+                         "where SLEPc's λ_min at 1e-12 takes many minutes)")
+    ap.add_argument("--reference-tol", type=float, default=1e-11, help="--reference project: its solve.tol")
     args = ap.parse_args()
     args.n = args.n or {1: 90000, 2: 300, 3: 45}[args.dim]
     args.tols = [float(t) for t in args.tols.split(",") if t]
@@ -490,13 +516,15 @@ def main():
         if comm.rank == 0:
             print(msg, flush=True)
 
-    if "lobpcg-pyamg" in args.peers:
+    amg_peers = [p for p in args.peers if p.startswith("lobpcg-pyamg")]
+    if amg_peers:
         try:
             import pyamg  # noqa: F401
         except ImportError as exc:
-            say(f"lobpcg-pyamg skipped: pyamg is not importable ({exc}); it is an optional benchmark "
+            say(f"{', '.join(amg_peers)} skipped: pyamg is not importable ({exc}); it is an optional benchmark "
                 f"dependency: .venv/bin/pip install pyamg (5.0.x works with Debian 12's SciPy 1.10)")
-            args.peers.remove("lobpcg-pyamg")
+            for p in amg_peers:
+                args.peers.remove(p)
 
     stamp = _util.machine()
     base = f"peers-d{args.dim}-n{args.n}-r{comm.size}"
