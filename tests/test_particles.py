@@ -49,6 +49,23 @@ def test_jitter_is_reproducible_whatever_the_subset_asked():
     assert not np.array_equal(everything, Lattice(2, 70, jitter=0.2, seed=8).positions(np.arange(4900)))
 
 
+def test_jitter_of_an_index_is_its_blocks_stream_in_any_order():
+    # the reference draws each block of 4096 indices' stream itself (a unit ball's point:
+    # a normal direction scaled by u^(1/d)), for indices unsorted, repeated and over many blocks
+    lat = Lattice(2, 300, jitter=0.25, seed=3)
+    rng = np.random.default_rng(11)
+    indices = np.r_[rng.integers(0, lat.n_particles, 3000), 89999, 0, 4096, 4095, 4096, np.arange(40000, 41000)]
+    perfect = Lattice(2, 300).positions(indices)
+    want = np.empty((len(indices), 2))
+    for k, index in enumerate(indices):
+        stream = np.random.default_rng([3, int(index) // 4096])
+        direction = stream.standard_normal((4096, 2))
+        radius = stream.random(4096) ** 0.5
+        a = int(index) % 4096
+        want[k] = direction[a] * (radius[a] / np.sqrt(direction[a] @ direction[a]))
+    np.testing.assert_array_equal(lat.positions(indices), np.mod(perfect + 0.25 * want, lat.box))
+
+
 @pytest.mark.parametrize("periodic,jitter", [(True, 0.0), (False, 0.0), (True, 0.3), (False, 0.3)])
 def test_neighbour_candidates_contain_every_neighbour(periodic, jitter):
     lat = Lattice(2, 12, periodic=periodic, jitter=jitter, seed=1)
@@ -247,3 +264,26 @@ def test_the_rows_diagonal_is_the_matrix_diagonal():
     cand = lat.neighbour_candidates(s, e, kernel.support_radius)
     rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)), lat.positions(cand), cand, N, lat.box)
     np.testing.assert_array_equal(rows.diagonal(), rows.to_scipy().toarray()[:, s:e].diagonal())
+
+
+@pytest.mark.parametrize("walls,volumes", [(False, False), (True, False), (False, True)])
+def test_the_diagonal_the_assembly_keeps_is_the_matrix_diagonal(walls, volumes):
+    # -L and P_ρ, mirror walls (images summed into one column) and per-particle volumes: the
+    # diagonal kept from the assembly is the one in the matrix, bit for bit
+    from sph_slepc.operator.walls import image_walls
+
+    lat = Lattice(2, 12, periodic=not walls, jitter=0.2, seed=5, wall_model="mirror" if walls else None,
+                  wall_sides=("x-", "x+", "y-", "y+") if walls else ())
+    kernel = make_kernel("wendland-c2", 2, 2.0)
+    N = lat.n_particles
+    s, e = ownership_range(N, 0, 2)
+    cand = lat.neighbour_candidates(s, e, kernel.support_radius)
+    extra = {}
+    if volumes:
+        v = np.random.default_rng(2).uniform(0.8, 1.2, N)
+        extra = {"own_volumes": v[s:e], "source_volumes": v[cand]}
+    rows = assemble_rows(kernel, lat.volume, s, lat.positions(np.arange(s, e)), lat.positions(cand), cand, N,
+                         lat.box, truncation_radius=2.4, walls=image_walls(lat.walls), **extra)
+    for r in (rows, rows.truncated):
+        assert r.diagonal_values is not None
+        np.testing.assert_array_equal(r.diagonal(), r.to_scipy().toarray()[:, s:e].diagonal())
