@@ -71,17 +71,26 @@ def gather_csr(mat, root: int = 0):
     return out
 
 
+_PROBES = [0]
+
+
+def event_count(name: str) -> int:
+    """How often PETSc's log event ``name`` ran on this rank, over every log stage (the pipeline
+    logs each of its stages and solves as a stage of its own); PETSc's log must be on."""
+    from petsc4py import PETSc
+
+    _PROBES[0] += 1  # a stage of a new name is registered last: its id counts the stages so far
+    stages = PETSc.Log.Stage(f"benchmark probe {_PROBES[0]}").id
+    event = PETSc.Log.Event(name)
+    return sum(int(event.getPerfInfo(stage)["count"]) for stage in range(stages + 1))
+
+
 class MatMultCounter:
     """Counts PETSc ``MatMult`` calls on this rank (PETSc's log must be on: ``PETSc.Log.begin()``
     before anything is computed).  Every matrix counts, so a multigrid's coarse levels too."""
 
-    def __init__(self):
-        from petsc4py import PETSc
-
-        self._event = PETSc.Log.Event("MatMult")
-
     def count(self) -> int:
-        return int(self._event.getPerfInfo()["count"])
+        return event_count("MatMult")
 
 
 def wall(comm, fn, *args, **kwargs):

@@ -68,7 +68,7 @@ def run_one(args) -> None:
     t0 = time.perf_counter()
     res = run_case(case, comm, petsc_options=options, quiet=True)
     total = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
-    counts = {e: int(PETSc.Log.Event(e).getPerfInfo()["count"]) for e in EVENTS}
+    counts = {e: _util.event_count(e) for e in EVENTS}
     peaks = comm.gather(peak_rss_mb(), root=0)
     if comm.rank:
         return

@@ -46,8 +46,15 @@ SETS = {
 }
 
 
+_probes = 0
+
+
 def pc_setups() -> int:
-    return int(PETSc.Log.Event("PCSetUp").getPerfInfo()["count"])
+    """PCSetUp's count over every PETSc log stage (the run logs each of its stages and solves as one)."""
+    global _probes
+    _probes += 1  # a stage of a new name is registered last: its id counts the stages so far
+    event, stages = PETSc.Log.Event("PCSetUp"), PETSc.Log.Stage(f"test_hypre probe {_probes}").id
+    return sum(int(event.getPerfInfo(stage)["count"]) for stage in range(stages + 1))
 
 
 @pytest.mark.parametrize("method", list(METHODS))
