@@ -2,12 +2,17 @@
 
     ./run.sh python benchmarks/warm_starts.py --n 150 --tol 1e-8,1e-6 --snapshots 4 --dt 0.001 --repeats 3
     mpiexec -n 2 python benchmarks/warm_starts.py --n 250 --tol 1e-8 --series taylor-green
+    ./run.sh python benchmarks/warm_starts.py --series none --cases cases/series/taylor-green-sisph-2d-n101.yaml \
+        --snapshots 6 --start-residuals
 
 Two smoothly moving 2-D series, each snapshot written as a PySPH HDF5 file (its particles in a
 shuffled order, as a run's output need not keep them in any) and read back through
 ``kind: file``: ``taylor-green`` (``TaylorGreenParticles`` at t = 0.5 + k Δt L/U, with ``gid``:
 mapped by identity) and ``disordered`` (a lattice jittered by 0.25 δr advected by the same flow
 for k Δt, without ``gid``: mapped by position, each particle to its nearest previous one).
+``--cases`` adds series cases (``cases/series/*.yaml``: a real run's snapshots, in the series
+command's order, the first ``--snapshots`` of them), each snapshot run as that case with
+``solve.tol`` set to each ``--tol``.
 Per snapshot and tolerance: the cold run (``run_case(case, comm)``) and the warm run
 (``warm=`` the previous snapshot's warm run's ``results.carried``, ``carry=True``), alternating,
 ``--repeats`` times each; the eigen-solve seconds (``results.timings['extremes']``, the slowest
@@ -17,6 +22,11 @@ of the warm λ_min's multigrid hierarchy (snapshots since it was built, ``solve/
 0: built for this one, −1: none carried),
 λ_max's restarts, both λ's and their relative error estimates, and the largest difference
 between the cold and warm λ's relative to the sum of their estimates (≤ 1: the same value).
+With ``--start-residuals``, how near the start is (one more cold and warm run per snapshot, stopped
+at the extremes' entry, untimed): the relative residuals ‖Ay − θy‖/θ on this snapshot's matrix of
+the Rayleigh–Ritz pairs of the λ_min start (the lowest pair and the largest over the lowest
+four; the cold run's box modes beside the warm run's mapped vectors) and of the λ_max start vector,
+against the residual the λ_min solve ended with.
 Prints the table, writes ``benchmarks/out/warm-starts-TAG.{csv,json}`` and the log
 ``docs/runs/warm-starts-TAG.log``.
 """
@@ -75,35 +85,122 @@ def case_of(path: str, n: int, tol: float, folder: str):
     return load_case(case_path)
 
 
+def series_case_of(case_path: str, tol: float, folder: str, rank: int):
+    """(name, a copy of the series case ``case_path`` with ``solve.tol`` = ``tol``, its particle
+    path made absolute and its output in ``folder``; written by rank 0)."""
+    import yaml
+
+    with open(case_path) as fh:
+        raw = yaml.safe_load(fh)
+    name = raw.get("name", os.path.splitext(os.path.basename(case_path))[0])
+    given = raw["particles"]["path"]
+    raw["particles"]["path"] = given if os.path.isabs(given) else os.path.join(
+        os.path.dirname(os.path.abspath(case_path)), given)
+    raw.setdefault("solve", {})["tol"] = tol
+    raw["output"] = {"file": os.path.join(folder, "r.h5"), "plots": False}
+    copy = os.path.join(folder, f"{name}-{tol:g}.yaml")
+    if rank == 0:
+        with open(copy, "w") as fh:
+            yaml.safe_dump(raw, fh)
+    return name, copy
+
+
+class _Probed(Exception):
+    """Raised at the extremes' entry once the start has been measured (the run stops there)."""
+
+
+def start_residuals(case, comm, warm) -> dict:
+    """The relative residuals ‖Ay − θy‖/θ of the Rayleigh–Ritz pairs of the λ_min start (null
+    space projected out) and of the λ_max start vector on this snapshot's matrix: a run (cold if
+    ``warm`` is None) stopped at the extremes' entry."""
+    import numpy as np
+
+    from sph_slepc import pipeline
+    from sph_slepc.solve.petsc.extremes import ritz_pairs
+
+    found = {}
+    original = pipeline.solve_extremes
+
+    def probe(mat, null_space, tol, methods, ncv, **kw):
+        initial = kw.get("initial") or {}
+        units = []
+        for z in null_space:
+            u = z.copy()
+            u.scale(1.0 / u.norm())
+            units.append(u)
+        for name in ("lambda_min", "lambda_max"):
+            vectors = []
+            for v in initial.get(name, []):
+                y = v.copy()
+                for u in units:
+                    y.axpy(-u.dot(y), u)
+                vectors.append(y)
+            if not vectors:
+                continue
+            theta, ritz, residuals = ritz_pairs(mat, vectors, "smallest" if name == "lambda_min" else "largest")
+            found[name] = (residuals / np.abs(theta)).tolist()
+            for y in ritz:
+                y.destroy()
+        for u in units:
+            u.destroy()
+        raise _Probed
+
+    pipeline.solve_extremes = probe
+    try:
+        pipeline.run_case(case, comm, quiet=True, warm=warm, carry=False)
+    except _Probed:
+        pass
+    finally:
+        pipeline.solve_extremes = original
+    return found
+
+
 def measure(args) -> list:
     from mpi4py import MPI
 
+    from sph_slepc.config import load_case, series_snapshots
     from sph_slepc.pipeline import run_case
 
     comm = MPI.COMM_WORLD
     rows = []
     folder = comm.bcast(tempfile.mkdtemp(prefix="warm-starts-") if comm.rank == 0 else None, root=0)
+    jobs = []  # (series, N or None, tol, [case of each snapshot, made when needed])
     for kind in args.series:
         for n in args.n:
             paths = write_series(folder, kind, n, args.snapshots, args.dt) if comm.rank == 0 else None
             paths = comm.bcast(paths, root=0)
             for tol in args.tol:
-                previous = None
-                for k, path in enumerate(paths):
-                    case = case_of(path, n, tol, folder) if comm.rank == 0 else None
-                    comm.Barrier()
-                    case = case_of(path, n, tol, folder) if comm.rank != 0 else case
-                    cold, warm = [], []
-                    for _ in range(args.repeats):
-                        cold.append(run_case(case, comm, quiet=True))
-                        warm.append(run_case(case, comm, quiet=True, warm=previous, carry=True))
-                    rows.append(row_of(kind, n, tol, k, cold, warm, previous is not None))
-                    previous = warm[-1].carried
-                    say(comm, line_of(rows[-1]))
+                jobs.append((kind, tol, [(lambda p=p, n=n, tol=tol: case_of(p, n, tol, folder)) for p in paths]))
+    for case_path in args.cases:
+        for tol in args.tol:
+            name, copy = series_case_of(case_path, tol, folder, comm.rank)
+            comm.Barrier()
+            files = series_snapshots(copy).files[:args.snapshots]
+            jobs.append((name, tol, [(lambda f=f, copy=copy: load_case(copy, snapshot=f)) for f in files]))
+    for kind, tol, makers in jobs:
+        previous = None
+        for k, make in enumerate(makers):
+            case = make() if comm.rank == 0 else None
+            comm.Barrier()
+            case = make() if comm.rank != 0 else case
+            cold, warm = [], []
+            for _ in range(args.repeats):
+                cold.append(run_case(case, comm, quiet=True))
+                warm.append(run_case(case, comm, quiet=True, warm=previous, carry=True))
+            row = row_of(kind, case.particles.n_particles, tol, k, cold, warm, previous is not None)
+            if args.start_residuals:
+                row["start_cold"] = start_residuals(case, comm, None)
+                if previous is not None:
+                    row["start_warm"] = start_residuals(case, comm, previous)
+            rows.append(row)
+            previous = warm[-1].carried
+            say(comm, line_of(rows[-1]))
+            if args.start_residuals:
+                say(comm, start_line_of(rows[-1]))
     return rows
 
 
-def row_of(kind, n, tol, k, cold, warm, started) -> dict:
+def row_of(kind, N, tol, k, cold, warm, started) -> dict:
     def med(runs, key):
         return statistics.median(r.timings.get(key, 0.0) for r in runs)
 
@@ -111,7 +208,7 @@ def row_of(kind, n, tol, k, cold, warm, started) -> dict:
     agree = max(abs(c[s]["value"] - w[s]["value"]) / (c[s]["error_estimate"] + w[s]["error_estimate"])
                 for s in ("lambda_min", "lambda_max"))
     return {
-        "series": kind, "N": n * n, "tol": tol, "snapshot": k, "warm": started,
+        "series": kind, "N": N, "tol": tol, "snapshot": k, "warm": started,
         "cold_s": med(cold, "extremes"), "warm_s": med(warm, "extremes"),
         "ratio": med(warm, "extremes") / med(cold, "extremes"),
         "warm_start_s": med(warm, "warm_start"), "carry_s": med(warm, "carry"),
@@ -122,6 +219,7 @@ def row_of(kind, n, tol, k, cold, warm, started) -> dict:
         "cold_min_products": c["lambda_min"]["matvecs"], "warm_min_products": w["lambda_min"]["matvecs"],
         "cold_min_attempts": c["lambda_min"]["attempts"], "warm_min_attempts": w["lambda_min"]["attempts"],
         "warm_pc_age": w["lambda_min"].get("pc_age", -1),
+        "min_residual_tol_warm": w["lambda_min"].get("residual_tol", float("nan")),
         "cold_max_it": c["lambda_max"]["iterations"], "warm_max_it": w["lambda_max"]["iterations"],
         "lambda_min_cold": c["lambda_min"]["value"], "lambda_min_warm": w["lambda_min"]["value"],
         "lambda_max_cold": c["lambda_max"]["value"], "lambda_max_warm": w["lambda_max"]["value"],
@@ -145,6 +243,22 @@ def line_of(r: dict) -> str:
             f"{r['difference_over_estimates']:>9.2f}")
 
 
+def start_line_of(r: dict) -> str:
+    """The start's relative residuals: λ_min's lowest Ritz pair / the largest of the lowest four,
+    cold (box modes) then warm (mapped), λ_max's start vector, and the residual λ_min ended at."""
+    def pairs(found):
+        values = found.get("lambda_min") if found else None
+        return "-" if not values else f"{values[0]:.2g}/{max(values[:4]):.2g}"
+
+    def top(found):
+        values = found.get("lambda_max") if found else None
+        return "-" if not values else f"{values[0]:.2g}"
+
+    cold, warm = r.get("start_cold"), r.get("start_warm")
+    return (f"{'':>12} start r/θ: λ_min cold {pairs(cold)}, warm {pairs(warm)}; λ_max cold {top(cold)}, "
+            f"warm {top(warm)}; λ_min ended at {r['min_residual_tol_warm']:.2g}")
+
+
 LOG = io.StringIO()
 
 
@@ -159,7 +273,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", default="150", help="lattice sides, comma-separated (N = n²)")
     parser.add_argument("--tol", default="1e-8,1e-6")
-    parser.add_argument("--series", default="taylor-green,disordered")
+    parser.add_argument("--series", default="taylor-green,disordered", help="'none' for only --cases")
+    parser.add_argument("--cases", default="", help="series case files, comma-separated (a real run's snapshots)")
+    parser.add_argument("--start-residuals", action="store_true",
+                        help="also the starts' Rayleigh–Ritz residuals on each snapshot's matrix (untimed runs)")
     parser.add_argument("--snapshots", type=int, default=4)
     parser.add_argument("--dt", type=float, default=0.001, help="time between snapshots, in L/U")
     parser.add_argument("--repeats", type=int, default=3)
@@ -167,7 +284,8 @@ def main() -> None:
     args = parser.parse_args()
     args.n = [int(v) for v in args.n.split(",")]
     args.tol = [float(v) for v in args.tol.split(",")]
-    args.series = args.series.split(",")
+    args.series = [] if args.series in ("", "none") else args.series.split(",")
+    args.cases = [c for c in args.cases.split(",") if c]
 
     from mpi4py import MPI
 
