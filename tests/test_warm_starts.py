@@ -221,6 +221,7 @@ def test_a_warm_run_by_identity_meets_tol_against_dense(comm, write_case, folder
         case = load_case(write_case(d))
         results = run_case(case, comm, quiet=True, warm=previous, carry=True)
         assert ("warm_start" in results.timings) == (k > 0)
+        assert results.warm_started == (k > 0)  # 0.01 L/U apart: well under a δr
         _check_against_dense(results, case)
         _same_on_every_rank(comm, results.carried)
         previous = results.carried
@@ -305,3 +306,44 @@ def test_a_warm_run_by_position_with_volumes_and_outflow_meets_tol_against_dense
     for name in ("lambda_min", "lambda_max"):  # the same λ within the two estimates
         a, b = warm.solves[name], cold.solves[name]
         assert abs(a["value"] - b["value"]) <= a["error_estimate"] + b["error_estimate"]
+
+
+def _mean_move(a, b, box):
+    """The mean minimum-image displacement between two snapshots' particles of one gid (the test's own)."""
+    import h5py
+
+    def by_gid(path):
+        with h5py.File(path, "r") as f:
+            arrays = f["particles/fluid/arrays"]
+            x, gid = np.c_[arrays["x"][()], arrays["y"][()]], arrays["gid"][()]
+        return x[np.argsort(gid)]
+
+    d = by_gid(b) - by_gid(a)
+    d -= box * np.round(d / box)
+    return float(np.mean(np.hypot(d[:, 0], d[:, 1])))
+
+
+def test_particles_that_moved_more_than_a_spacing_start_cold(comm, write_case, folder):
+    """Snapshots far apart (the particles moved more than MAX_MEAN_DISPLACEMENT δr on average): the
+    previous modes are not used and the hierarchy is rebuilt; the values still meet tol."""
+    from sph_slepc.config import load_case
+    from sph_slepc.pipeline import run_case
+    from sph_slepc.solve.warm import MAX_MEAN_DISPLACEMENT
+
+    data = []
+    if comm.rank == 0:
+        data = [_snapshot(folder, 90 + k, t) for k, t in enumerate((0.5, 0.51, 1.1))]
+    data = comm.bcast(data, root=0)
+    box = float(N_TG)
+    near = _mean_move(data[0]["particles"]["path"], data[1]["particles"]["path"], box)
+    far = _mean_move(data[1]["particles"]["path"], data[2]["particles"]["path"], box)
+    assert near < MAX_MEAN_DISPLACEMENT < far
+    previous, started = None, []
+    for d in data:
+        d["solve"]["lambda_min_method"] = "davidson-hypre"  # the method that carries its hierarchy
+        case = load_case(write_case(d))
+        results = run_case(case, comm, quiet=True, warm=previous, carry=True)
+        _check_against_dense(results, case)
+        started.append((results.warm_started, results.solves["lambda_min"]["pc_age"]))
+        previous = results.carried
+    assert started == [(False, 0), (True, 1), (False, 0)]  # the last: cold, its own hierarchy

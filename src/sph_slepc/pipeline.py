@@ -48,7 +48,16 @@ from .solve.petsc.matrix import constant_vector, create_matrix, indicator_vector
 from .solve.petsc.spectrum import gershgorin_upper, kpm_density
 from .solve.petsc.starts import box_faces, box_of_unknowns, starting_modes
 from .solve.progress import PROGRESS_SECONDS
-from .solve.warm import Carried, Mapping, combined, fields_of, previous_index, start_vectors
+from .solve.warm import (
+    MAX_MEAN_DISPLACEMENT,
+    Carried,
+    Mapping,
+    combined,
+    fields_of,
+    mean_displacement,
+    previous_index,
+    start_vectors,
+)
 
 
 #: A user's matrix is taken as symmetric when ‖A − Aᵀ‖_F ≤ this × ‖A‖_F.
@@ -113,6 +122,8 @@ class _Run:
     kept_pc: dict = field(default_factory=dict)  # the λ_min preconditioner built here, when carried
     pc_said: str = ""
     all_by_identity: bool = False  # every particle of the warm start matched by identity
+    moved: float = 0.0  # the particles' mean displacement since the previous snapshot, in δr
+    warm_started: bool = False  # the solves started from the previous snapshot's vectors
 
     @property
     def symmetric(self) -> bool:
@@ -334,18 +345,27 @@ def _warm_start(run: _Run) -> None:
     particle's), times V^½ with per-particle volumes."""
     particles, rows = run.particles, _kept_rows(run)
     identity = getattr(particles, "identity", None)
-    mapping = previous_index(run.warm, particles.positions(rows), None if identity is None else identity[rows],
-                             particles.box)
+    positions = particles.positions(rows)
+    mapping = previous_index(run.warm, positions, None if identity is None else identity[rows], particles.box)
+    comm = run.comm
+    total, count = comm.allreduce(np.array(mean_displacement(run.warm, positions, mapping.index, particles.box)),
+                                  op=MPI.SUM)
+    run.moved = total / max(count, 1) / particles.spacing
+    if run.moved > MAX_MEAN_DISPLACEMENT:  # the previous modes are no better a start than the box's
+        run.mapping_said = (f"not used: the particles moved {run.moved:.3g} δr on average since the previous "
+                            f"snapshot (more than {MAX_MEAN_DISPLACEMENT:g} δr); a cold start")
+        return
     weights = run.null_weights
     kept_weights = None if weights is None else (weights if run.removed is None else weights[~run.removed])
     for name in ("lambda_min", "lambda_max"):
         start = start_vectors(run.warm, name, mapping, np.arange(len(rows)), kept_weights)
         if start is not None:
             run.starts[name] = start
-    comm = run.comm
     counts = comm.allreduce(np.array([mapping.by_identity, mapping.by_position]), op=MPI.SUM)
     farthest = comm.allreduce(mapping.max_distance, op=MPI.MAX)
-    run.mapping_said = Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
+    run.mapping_said = (Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
+                        + f", moved {run.moved:.3g} δr on average")
+    run.warm_started = True
     run.all_by_identity = int(counts[1]) == 0
     _reuse_preconditioner(run, mapping, int(counts[1]))
 
@@ -358,7 +378,7 @@ def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None
     user_slepc = "eps_type" in run.options or "lambda_min_eps_type" in run.options
     if carried is None or run.method not in OWN_DAVIDSON or user_slepc:
         return
-    reason = carried.rebuild_reason(run.comm.size)
+    reason = carried.rebuild_reason(run.comm.size, run.moved)
     to_previous = None
     if not reason:
         previous_of_rows = np.concatenate(run.comm.allgather(mapping.index))
@@ -440,7 +460,7 @@ def _carried_preconditioner(run: _Run, kept) -> CarriedPreconditioner | None:
         old, of_row = run.reused_from, np.empty_like(rows)
         of_row[run.to_previous] = rows
         return CarriedPreconditioner(old.ksp, of_row, old.ranks, old.age + 1, min(old.best_steps, steps), steps,
-                                     old.pc_type)
+                                     old.pc_type, old.moved + run.moved)
     ksp = run.kept_pc.pop("lambda_min", None)
     if ksp is None:
         return None
@@ -837,6 +857,7 @@ def run_case(case: Case, comm: MPI.Comm, petsc_options: dict | None = None, quie
                 run.say(REPORTS[stage](run))
         if skipped:
             run.say(f"  stages skipped: {'; '.join(skipped)}")
+        run.results.warm_started = run.warm_started
         return run.results
     finally:
         _free(run)

@@ -69,6 +69,7 @@ class Results:
     ghosts: list = field(default_factory=list)  # per rank: ghost entries a product of -L receives (its halo)
     preconditioned: dict = field(default_factory=dict)  # name -> PreconditionedResult.as_dict()
     versions: dict = field(default_factory=dict)
+    warm_started: bool = False  # a series' snapshot whose solves started from the previous one's (not written)
     carried: object = None  # what a series' next snapshot starts from (solve.warm.Carried; not written)
 
 

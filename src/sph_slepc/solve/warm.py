@@ -61,6 +61,27 @@ class Mapping:
         return line
 
 
+#: A warm start is used only while the particles moved at most this far on average (in δr) since
+#: the previous snapshot; a carried multigrid hierarchy only while they moved at most this far
+#: since it was built.  Measured (docs/performance.md, "Warm starts"): 0.1–0.15 δr between the
+#: snapshots of a smooth series, where the mapped λ_min start is 70× closer than the box modes;
+#: 5–7 δr between PySPH's SISPH outputs 0.1 L/U apart, where it is farther and a reused hierarchy
+#: took 888 Davidson steps against 29.  The bound lies between; it is not tuned.
+MAX_MEAN_DISPLACEMENT = 1.0
+
+
+def mean_displacement(carried: "Carried", positions: np.ndarray, previous: np.ndarray, box=None) -> tuple:
+    """(Σ |x_a − x_prev(a)|, count) over ``positions`` and their previous particles (``previous``:
+    ``Mapping.index``), minimum image in a periodic ``box`` the two snapshots share."""
+    if not len(positions):
+        return 0.0, 0
+    d = np.asarray(positions, dtype=float) - carried.positions[np.asarray(previous, dtype=np.int64)]
+    if box is not None and carried.box is not None and np.array_equal(np.asarray(box, float), np.asarray(carried.box, float)):
+        box = np.asarray(box, dtype=float)
+        d -= box * np.round(d / box)
+    return float(np.linalg.norm(d, axis=1).sum()), len(d)
+
+
 def unique_identity(identity) -> np.ndarray | None:
     """``identity`` as int64 when every value is a finite integer and no two are equal, else None
     (a file whose id field is not one cannot be matched by it)."""

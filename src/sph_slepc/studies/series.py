@@ -252,7 +252,6 @@ def _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_sna
             case = load_case(args.case, args.output, snapshot=snaps.files[i])
             check_particles(case)
             _check_dimension(case, series, source)
-            started_warm = warm is not None
             results = run_case(case, comm, petsc_options, quiet=not args.verbose or args.quiet,
                                progress_seconds=args.progress, warm=warm, carry=not args.cold)
         except (CaseError, ParticleFileError) as exc:
@@ -272,6 +271,7 @@ def _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_sna
         seconds = time.perf_counter() - t0
         carried = getattr(results, "carried", None)
         warm = None if args.cold else carried
+        started_warm = results.warm_started  # a warm start the run declined (particles moved too far) is cold
         series.add(row_of(results, i, snaps.times[i], source, seconds, started_warm))
         series.versions = dict(results.versions)
         if comm.rank == 0:

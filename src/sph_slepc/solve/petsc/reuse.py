@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from petsc4py import PETSc
 
+from ..warm import MAX_MEAN_DISPLACEMENT
+
 #: Snapshots one hierarchy serves at most (the one it was built for and the reuses after it).
 MAX_AGE = 8
 #: A hierarchy is rebuilt once a λ_min solve it preconditioned took more Davidson steps than
@@ -36,11 +38,16 @@ class CarriedPreconditioner:
     best_steps: int = 0
     last_steps: int = 0
     pc_type: str = ""
+    moved: float = 0.0  # the particles' mean displacement since it was built, in δr (summed a snapshot at a time)
 
-    def rebuild_reason(self, ranks: int) -> str:
-        """Why the next snapshot builds its own hierarchy instead ('' if it may reuse this one)."""
+    def rebuild_reason(self, ranks: int, moved: float = 0.0) -> str:
+        """Why the next snapshot builds its own hierarchy instead ('' if it may reuse this one);
+        ``moved``: the particles' mean displacement since the last snapshot, in δr."""
         if ranks != self.ranks:
             return f"built on {self.ranks} ranks, not {ranks}"
+        if self.moved + moved > MAX_MEAN_DISPLACEMENT:
+            return (f"the particles moved {self.moved + moved:.2g} δr on average since it was built (more than "
+                    f"{MAX_MEAN_DISPLACEMENT:g} δr)")
         if self.age + 1 >= MAX_AGE:
             return f"{MAX_AGE} snapshots served"
         if self.last_steps > GROWTH * self.best_steps:
