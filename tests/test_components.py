@@ -41,3 +41,50 @@ def test_components_match_scipy_when_they_cross_the_ranks(comm, seed):
     expected_n, expected = scipy_components(sp.csr_matrix(pairs), directed=False)
     assert n_components == expected_n == len(chains)
     np.testing.assert_array_equal(labels, _labels_by_smallest_row(expected)[start:end])
+
+
+def test_a_nearly_detached_particle_is_named_with_the_bounds_of_its_diagonal(tmp_path, comm, capsys, write_case):
+    """A 10 × 10 free-surface set and one particle held by a single pair just inside the support:
+    the run names it, and λ_min ≤ D_a/(1 − 1/N), κ ≥ max D (1 − 1/N)/D_a hold against a dense
+    eigensolve of the same set (the test's own −L)."""
+    import re
+
+    from sph_slepc.config import check_particles, load_case
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.operator.reference import dense_minus_laplacian
+    from sph_slepc.pipeline import run_case
+
+    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
+    cells = np.stack(np.meshgrid(np.arange(10), np.arange(10), indexing="ij"), -1).reshape(-1, 2) + 0.5
+    stray = np.array([[0.5 - (kernel.support_radius - 0.02), 0.5]])  # only (0.5, 0.5) within its support
+    x = np.concatenate([cells, stray])
+    path = tmp_path / "stray.csv"
+    np.savetxt(path, x, delimiter=",", header="x,y", comments="")
+    case = load_case(write_case({"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
+                                 "solve": {"extremes": False, "spectrum": "full"},
+                                 "output": {"file": str(tmp_path / "r.h5"), "plots": False}}))
+    check_particles(case)
+    capsys.readouterr()
+    run_case(case, comm)
+    said = capsys.readouterr().out
+    dense = np.linalg.eigvalsh(dense_minus_laplacian(kernel, x, 1.0))
+    diagonal = np.diag(dense_minus_laplacian(kernel, x, 1.0))
+    assert diagonal.argmin() == len(x) - 1 and diagonal.max() / diagonal.min() > 1e4
+    if comm.rank != 0:
+        return
+    line = next(s for s in said.splitlines() if "nearly detached" in s)
+    assert f"(at {stray[0, 0]:.6g}, 0.5)" in line
+    bound, kappa_low = (float(v) for v in re.search(r"λ_min ≤ (\S+) and κ ≥ (\S+) from", line).groups())
+    assert bound == pytest.approx(diagonal.min() / (1 - 1 / len(x)), rel=1e-2)  # printed to 3 digits
+    assert dense[1] <= bound * (1 + 1e-2) and dense[-1] / dense[1] >= kappa_low * (1 - 1e-2)
+
+
+def test_a_regular_set_has_no_detached_particle(tmp_path, comm, capsys, write_case):
+    from sph_slepc.config import load_case
+    from sph_slepc.pipeline import run_case
+
+    case = load_case(write_case({"particles": {"kind": "lattice", "dim": 2, "n": 12, "periodic": False, "jitter": 0.3},
+                                 "output": {"file": str(tmp_path / "r.h5"), "plots": False}}))
+    capsys.readouterr()
+    run_case(case, comm)
+    assert "nearly detached" not in capsys.readouterr().out

@@ -235,6 +235,43 @@ def _components(run: _Run) -> None:
     release_freed_memory()
     run.n_components, run.labels = connected_components(run.rows, run.comm)
     release_freed_memory()
+    if run.symmetric:
+        _nearly_detached(run)
+
+
+#: A warning when the diagonal alone bounds κ above this (a particle held by a coupling this much
+#: weaker than the strongest row's: a splash, a stray particle).
+DETACHED_KAPPA = 1e4
+
+
+def _nearly_detached(run: _Run) -> None:
+    """The particle a with the smallest non-zero diagonal D_a of the operator's rows, and what the
+    diagonal alone says: x = e_a − (V_a^½/Σ_c V) V^½1_c (orthogonal to the null space of a's
+    component c) gives xᵀSx = D_a and ‖x‖² = 1 − V_a/Σ_c V, so λ_min ≤ D_a/(1 − V_a/Σ_c V)
+    (λ_min ≤ D_a, less, when rows are removed: Dirichlet, pinned), and λ_max ≥ max_b D_b: κ ≥
+    max_b D_b (1 − V_a/Σ_c V)/D_a (docs/solvers.md §7).  Warned when above ``DETACHED_KAPPA``."""
+    comm, rows = run.comm, run.rows
+    d = rows.diagonal()
+    kept = np.ones(len(d), dtype=bool) if run.surface is None else ~run.surface
+    if run.case.solve.constant_mode == "pin" and run.start == 0 and len(kept):
+        kept[0] = False  # the pinned particle's row is removed
+    coupled = kept & (d > 0.0)  # an isolated particle is a component of its own, deflated
+    top = comm.allreduce(float(d[coupled].max()) if coupled.any() else 0.0, op=MPI.MAX)
+    local = (float(d[coupled].min()), int(run.start + np.flatnonzero(coupled)[np.argmin(d[coupled])])) \
+        if coupled.any() else (np.inf, -1)
+    low, a = comm.allreduce(local, op=MPI.MIN)
+    if a < 0 or top <= 0.0 or top / low <= DETACHED_KAPPA:
+        return
+    volumes = run.particles.volumes(np.arange(run.start, run.end))
+    per_component = comm.allreduce(np.bincount(run.labels, weights=volumes, minlength=run.n_components), op=MPI.SUM)
+    label = comm.allreduce(int(run.labels[a - run.start]) if run.start <= a < run.end else -1, op=MPI.MAX)
+    v_a = float(run.particles.volumes([a])[0])
+    share = v_a / per_component[label]  # with rows removed (Dirichlet, pinned) λ_min ≤ D_a, below this
+    bound = low / (1.0 - share) if share < 1.0 else low
+    where = ", ".join(f"{x:.6g}" for x in run.particles.positions([a])[0])
+    run.say(f"  warning: particle {a} (at {where}) is nearly detached: its diagonal is {low / top:.1e} of the "
+            f"largest, so λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g} from the diagonal alone (a splash or a "
+            "stray particle: remove it, or put p = 0 on it with free_surface: dirichlet)")
 
 
 def _wall_rows(run: _Run) -> None:
