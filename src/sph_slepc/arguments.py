@@ -60,6 +60,14 @@ def progress_seconds(value: str) -> float | None:
     return seconds
 
 
+def petsc_error_message(exc) -> str:
+    """``PETSc/SLEPc error N: <PETSc's own last line>`` of a ``PETSc.Error`` (its text without the
+    traceback's rank prefixes), and the exit status: 2 for a bad option value, else 1."""
+    why = [line.lstrip("[0123456789] ") for line in str(exc).splitlines()[1:] if line.strip()]
+    status = 2 if exc.ierr in PETSC_INPUT_ERRORS else 1
+    return f"PETSc/SLEPc error {exc.ierr}: {why[-1] if why else exc}", status
+
+
 def split_petsc_options(argv: list[str]) -> dict[str, str]:
     """``['-eps_tol', '1e-8', '-eps_view']`` -> ``{'eps_tol': '1e-8', 'eps_view': ''}``."""
     out, i = {}, 0

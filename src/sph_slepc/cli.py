@@ -18,7 +18,7 @@ import os
 import sys
 
 from . import __version__
-from .arguments import PETSC_INPUT_ERRORS, UsageError, progress_seconds, scan_options, split_petsc_options
+from .arguments import UsageError, petsc_error_message, progress_seconds, scan_options, split_petsc_options
 from .runtime import set_environment_defaults
 
 #: The subcommands: name -> (module with ``main(argv) -> exit status``, usage, what it does).
@@ -194,9 +194,8 @@ def main(argv: list[str]) -> int:
     except NotConvergedError as exc:
         return _fail(comm, f"{case.path}: {exc}; no results written", 1)
     except PETSc.Error as exc:  # e.g. -eps_type nonsense: PETSc's own last line, not a traceback
-        why = [line.lstrip("[0123456789] ") for line in str(exc).splitlines()[1:] if line.strip()]
-        return _fail(comm, f"{case.path}: PETSc/SLEPc error {exc.ierr}: {why[-1] if why else exc}; "
-                           "no results written", 2 if exc.ierr in PETSC_INPUT_ERRORS else 1)
+        message, status = petsc_error_message(exc)
+        return _fail(comm, f"{case.path}: {message}; no results written", status)
     if comm.rank == 0:
         write_results(results, case.output.file)
         if not quiet:

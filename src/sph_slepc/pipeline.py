@@ -138,10 +138,23 @@ class _Run:
         return self.particles.positions(np.arange(self.start, self.end))
 
     @property
+    def kept_rows(self) -> np.ndarray:
+        """The own particles whose rows the operator has (global indices)."""
+        own = np.arange(self.start, self.end)
+        return own if self.removed is None else own[~self.removed]
+
+    @property
     def unknowns(self) -> np.ndarray:
         """Positions of the operator's own rows."""
-        own = self.own_positions
-        return own if self.removed is None else own[~self.removed]
+        return self.particles.positions(self.kept_rows)
+
+    @property
+    def kept_weights(self) -> np.ndarray | None:
+        """V^½ of the operator's own rows (per-particle volumes), else None."""
+        w = self.null_weights
+        if w is None:
+            return None
+        return w if self.removed is None else w[~self.removed]
 
     def timed(self, stage: str, function) -> None:
         """``function(self)`` timed (slowest rank) and logged as PETSc's log stage ``stage``, so
@@ -340,9 +353,7 @@ def _extremes(run: _Run) -> None:
     method, top = run.method, lambda_max_method(case)
     initial = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
     if method in STARTED_FROM_BOX_MODES and "lambda_min" not in initial:
-        weights = run.null_weights
-        kept_weights = None if weights is None else (weights if run.removed is None else weights[~run.removed])
-        initial["lambda_min"] = starting_modes(case, run.operator, run.unknowns, kept_weights, run.comm)
+        initial["lambda_min"] = starting_modes(case, run.operator, run.unknowns, run.kept_weights, run.comm)
     say(f"  lambda_min by {method}: {run.why}; lambda_max by {top[0]}: {top[1]}; "
         f"relative error wanted {case.solve.tol:g}")
     solves, run.vectors = solve_extremes(
@@ -370,17 +381,11 @@ def _extremes(run: _Run) -> None:
     _store_extremes(run, solves)
 
 
-def _kept_rows(run: _Run) -> np.ndarray:
-    """The own particles whose rows the operator has (global indices)."""
-    own = np.arange(run.start, run.end)
-    return own if run.removed is None else own[~run.removed]
-
-
 def _warm_start(run: _Run) -> None:
     """The previous snapshot's Ritz vectors at this snapshot's own kept rows (``solve/warm.py``:
     each particle takes its previous self's value by identity, else its nearest previous
     particle's), times V^½ with per-particle volumes."""
-    particles, rows = run.particles, _kept_rows(run)
+    particles, rows = run.particles, run.kept_rows
     identity = getattr(particles, "identity", None)
     positions = particles.positions(rows)
     mapping = previous_index(run.warm, positions, None if identity is None else identity[rows], particles.box)
@@ -392,10 +397,8 @@ def _warm_start(run: _Run) -> None:
         run.mapping_said = (f"not used: the particles moved {run.moved:.3g} δr on average since the previous "
                             f"snapshot (more than {MAX_MEAN_DISPLACEMENT:g} δr); a cold start")
         return
-    weights = run.null_weights
-    kept_weights = None if weights is None else (weights if run.removed is None else weights[~run.removed])
     for name in ("lambda_min", "lambda_max"):
-        start = start_vectors(run.warm, name, mapping, np.arange(len(rows)), kept_weights)
+        start = start_vectors(run.warm, name, mapping, np.arange(len(rows)), run.kept_weights)
         if start is not None:
             run.starts[name] = start
     counts = comm.allreduce(np.array([mapping.by_identity, mapping.by_position]), op=MPI.SUM)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..arguments import PETSC_INPUT_ERRORS, UsageError, progress_seconds, scan_options, split_petsc_options
+from ..arguments import UsageError, petsc_error_message, progress_seconds, scan_options, split_petsc_options
 
 PROG = "python -m sph_slepc series"
 #: The options of a series, with the number of values each takes.
@@ -265,9 +265,8 @@ def _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_sna
         except SolverOptionError as exc:  # the command line's, not the snapshot's: the same for every one
             raise _Stop(f"{args.case}: {exc}", 2) from None
         except PETSc.Error as exc:
-            why = [line.lstrip("[0123456789] ") for line in str(exc).splitlines()[1:] if line.strip()]
-            raise _Stop(f"{source}: PETSc/SLEPc error {exc.ierr}: {why[-1] if why else exc}",
-                        2 if exc.ierr in PETSC_INPUT_ERRORS else 1) from None
+            message, status = petsc_error_message(exc)
+            raise _Stop(f"{source}: {message}", status) from None
         seconds = time.perf_counter() - t0
         carried = getattr(results, "carried", None)
         warm = None if args.cold else carried
