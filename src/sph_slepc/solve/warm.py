@@ -76,10 +76,18 @@ def mean_displacement(carried: "Carried", positions: np.ndarray, previous: np.nd
     if not len(positions):
         return 0.0, 0
     d = np.asarray(positions, dtype=float) - carried.positions[np.asarray(previous, dtype=np.int64)]
-    if box is not None and carried.box is not None and np.array_equal(np.asarray(box, float), np.asarray(carried.box, float)):
-        box = np.asarray(box, dtype=float)
+    box = _shared_box(carried, box)
+    if box is not None:
         d -= box * np.round(d / box)
     return float(np.linalg.norm(d, axis=1).sum()), len(d)
+
+
+def _shared_box(carried: "Carried", box) -> np.ndarray | None:
+    """The periodic box of both snapshots (minimum images apply), or None when either has none or
+    they differ."""
+    if box is None or carried.box is None or not np.array_equal(np.asarray(box, float), np.asarray(carried.box, float)):
+        return None
+    return np.asarray(box, dtype=float)
 
 
 def unique_identity(identity) -> np.ndarray | None:
@@ -129,9 +137,7 @@ def previous_index(carried: Carried, positions: np.ndarray, identity=None, box=N
     missing = index < 0
     distance = 0.0
     if missing.any():
-        same_box = (box is not None and carried.box is not None
-                    and np.array_equal(np.asarray(box, float), np.asarray(carried.box, float)))
-        near, d = _nearest(carried.positions, positions[missing], box if same_box else None)
+        near, d = _nearest(carried.positions, positions[missing], _shared_box(carried, box))
         index[missing] = near
         distance = float(d.max())
     by_position = int(missing.sum())

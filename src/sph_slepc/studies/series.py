@@ -148,6 +148,7 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
     (index) is called on every rank once a snapshot is finished and written (tests interrupt there)."""
     from ..config import CaseError, check_output_writable, load_case, series_snapshots
     from ..output.series import Series
+    from ..pipeline import Reporter
 
     try:
         snaps = series_snapshots(args.case)
@@ -164,7 +165,7 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
         problem = _resume(series, out, sources, args.case, comm)
         if problem:
             return _fail(comm, problem, 2)
-    say = _Say(comm, args.quiet)
+    say = Reporter(comm, args.quiet)
     done = series.done
     todo = [i for i, s in enumerate(sources) if s not in done]
     skipped = f", {len(snaps.skipped)} other files skipped" if snaps.skipped else ""
@@ -187,17 +188,6 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
     say(f"series written to {out}: {len(series.rows)} of {len(snaps)} snapshots{failed}")
     comm.Barrier()
     return 0
-
-
-class _Say:
-    """Prints on rank 0 only (not with --quiet)."""
-
-    def __init__(self, comm, quiet: bool):
-        self.comm, self.quiet = comm, quiet
-
-    def __call__(self, message: str) -> None:
-        if not self.quiet and self.comm.rank == 0:
-            print(message, flush=True)
 
 
 def _resume(series, out: str, sources: list, case_path: str, comm) -> str:
