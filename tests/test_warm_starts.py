@@ -8,7 +8,15 @@ import pytest
 from particle_files import pysph_properties, write_csv, write_pysph_hdf5, write_vtp
 
 from sph_slepc.particles import FileParticles, Lattice, TaylorGreenParticles
-from sph_slepc.solve.warm import Carried, combined, fields_of, previous_index, start_vectors, unique_identity
+from sph_slepc.solve.warm import (
+    Carried,
+    extrapolated,
+    fields_of,
+    previous_index,
+    residual_weighted,
+    start_vectors,
+    unique_identity,
+)
 
 
 # -- the mapping --------------------------------------------------------------------------------
@@ -84,7 +92,25 @@ def test_fields_are_the_vectors_over_the_square_root_of_the_volumes_and_back():
     start = start_vectors(carried, "lambda_min", mapping, np.array([0, 2]), np.sqrt(new_volumes[[0, 2]]))
     assert np.array_equal(start, [[1.0, 0.5], [4.0, 2.0]])  # p of particles 3 and 2, times V'^½
     assert start_vectors(carried, "lambda_max", mapping, np.array([0]), None) is None
-    assert np.array_equal(combined(start), [1.5, 6.0])
+
+
+def test_the_extrapolation_in_time_is_second_order_and_blind_to_the_sign_of_an_eigenvector():
+    """y(t) = (cos t, sin t): 2 y(t₁) − y(t₀) misses y(t₂) by O(Δt²) where y(t₁) alone misses by
+    O(Δt); a sign flipped between snapshots is undone."""
+    y = lambda t: np.array([np.cos(t), np.sin(t)])  # noqa: E731
+    dt = 1e-2
+    dot = lambda a, b: float(a @ b)  # noqa: E731
+    error = np.linalg.norm(extrapolated(y(dt), y(0.0), dot) - y(2 * dt))
+    assert error == pytest.approx(dt * dt, rel=1e-3)  # |y''| Δt² = Δt² on the unit circle
+    assert np.linalg.norm(y(dt) - y(2 * dt)) == pytest.approx(dt, rel=1e-3)
+    assert np.allclose(extrapolated(y(dt), -y(0.0), dot), extrapolated(y(dt), y(0.0), dot))
+
+
+def test_a_single_start_weights_each_vector_by_the_inverse_of_its_residual():
+    columns = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    start = residual_weighted(columns, np.array([1e-6, 1e-2, 1e-3]))
+    assert np.allclose(start, [1.0, 1e-4, 1e-3])
+    assert np.allclose(residual_weighted(columns[:, :1], np.array([0.3])), [1.0, 0.0, 0.0])
 
 
 # -- the identities of particle files ------------------------------------------------------------
@@ -221,7 +247,8 @@ def test_a_warm_run_by_identity_meets_tol_against_dense(comm, write_case, folder
         case = load_case(write_case(d))
         results = run_case(case, comm, quiet=True, warm=previous, carry=True)
         assert ("warm_start" in results.timings) == (k > 0)
-        assert results.warm_started == (k > 0)  # 0.01 L/U apart: well under a δr
+        assert results.warm_started == min(k, 2)  # 0.01 L/U apart: well under a δr; from 2 once there are 2
+        assert (previous is not None and previous.earlier is not None) == (k == 2)
         _check_against_dense(results, case)
         _same_on_every_rank(comm, results.carried)
         previous = results.carried
@@ -346,4 +373,4 @@ def test_particles_that_moved_more_than_a_spacing_start_cold(comm, write_case, f
         _check_against_dense(results, case)
         started.append((results.warm_started, results.solves["lambda_min"]["pc_age"]))
         previous = results.carried
-    assert started == [(False, 0), (True, 1), (False, 0)]  # the last: cold, its own hierarchy
+    assert started == [(0, 0), (1, 1), (0, 0)]  # the last: cold, its own hierarchy

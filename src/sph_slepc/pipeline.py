@@ -52,10 +52,11 @@ from .solve.warm import (
     MAX_MEAN_DISPLACEMENT,
     Carried,
     Mapping,
-    combined,
+    extrapolated,
     fields_of,
     mean_displacement,
     previous_index,
+    residual_weighted,
     start_vectors,
 )
 
@@ -114,6 +115,7 @@ class _Run:
     warm: Carried | None = None  # what the previous snapshot's run handed on (None: a cold run)
     carry: bool = False  # hand this run's state on (results.carried)
     starts: dict = field(default_factory=dict)  # name -> the warm start at the own kept rows, (n, k)
+    earlier_starts: dict = field(default_factory=dict)  # name -> the snapshot before the previous one's, (n, k)
     mapping_said: str = ""
     spaces: dict | None = None  # name -> the converged Ritz vectors, when carried
     reused: PETSc.KSP | None = None  # the previous snapshot's λ_min hierarchy, permuted to this one's rows
@@ -123,7 +125,7 @@ class _Run:
     pc_said: str = ""
     all_by_identity: bool = False  # every particle of the warm start matched by identity
     moved: float = 0.0  # the particles' mean displacement since the previous snapshot, in δr
-    warm_started: bool = False  # the solves started from the previous snapshot's vectors
+    warm_started: int = 0  # the solves started from the previous snapshot's vectors (1), and the one before's (2)
 
     @property
     def symmetric(self) -> bool:
@@ -405,9 +407,30 @@ def _warm_start(run: _Run) -> None:
     farthest = comm.allreduce(mapping.max_distance, op=MPI.MAX)
     run.mapping_said = (Mapping(mapping.index, int(counts[0]), int(counts[1]), farthest).describe(particles.spacing)
                         + f", moved {run.moved:.3g} δr on average")
-    run.warm_started = True
+    run.warm_started = 1
     run.all_by_identity = int(counts[1]) == 0
+    _earlier_start(run, positions, None if identity is None else identity[rows])
     _reuse_preconditioner(run, mapping, int(counts[1]))
+
+
+def _earlier_start(run: _Run, positions, identity) -> None:
+    """The snapshot before the previous one's Ritz vectors at this snapshot's rows (``earlier_starts``),
+    when it was warm started too (so neither step moved more than the guard) and every particle of
+    both is matched by identity: with the previous ones they span the extrapolation in time, whose
+    error is second order in the step (``warm.extrapolated``)."""
+    earlier = run.warm.earlier
+    if earlier is None or not run.all_by_identity:
+        return
+    mapping = previous_index(earlier, positions, identity, run.particles.box)
+    if run.comm.allreduce(mapping.by_position, op=MPI.SUM):
+        return
+    for name in run.starts:
+        start = start_vectors(earlier, name, mapping, np.arange(len(positions)), run.kept_weights)
+        if start is not None:
+            run.earlier_starts[name] = start
+    if run.earlier_starts:
+        run.warm_started = 2
+        run.mapping_said += "; the snapshot before it too (an extrapolation in time)"
 
 
 def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None:
@@ -448,10 +471,11 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
     for name, start in run.starts.items():
         method, user = methods[name], run.options
         eps_type = user.get(f"{name}_eps_type", user.get("eps_type"))
+        earlier = run.earlier_starts.get(name)
         if method in STARTED_FROM_BOX_MODES or eps_type in DAVIDSON:
-            columns = start.T
+            columns = start.T if earlier is None else np.column_stack([start, earlier]).T
         elif method == "krylovschur" or eps_type is not None:
-            columns = [start[:, 0] if run.all_by_identity else combined(start)]
+            columns = [_one_start(run, start, earlier)]
         else:
             continue
         out[name] = []
@@ -459,8 +483,32 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
             v = run.operator.createVecRight()
             v.setArray(np.ascontiguousarray(column))
             out[name].append(v)
-    run.starts = {}
+    run.starts, run.earlier_starts = {}, {}
     return out
+
+
+def _one_start(run: _Run, start: np.ndarray, earlier: np.ndarray | None) -> np.ndarray:
+    """The one vector a Krylov–Schur solve starts from: the carried vectors (extrapolated in time
+    when the snapshot before is carried too and every particle matched by identity), each weighted
+    by the smallest of their relative residuals on this snapshot's operator over its own
+    (``warm.residual_weighted``)."""
+    dot = lambda a, b: run.comm.allreduce(float(a @ b), op=MPI.SUM)  # noqa: E731
+    if earlier is not None and run.all_by_identity:
+        start = np.column_stack([extrapolated(start[:, j], earlier[:, j], dot)
+                                 for j in range(min(start.shape[1], earlier.shape[1]))])
+    x, y = run.operator.createVecs()
+    residuals = []
+    for column in start.T:
+        x.setArray(np.ascontiguousarray(column))
+        run.operator.mult(x, y)
+        ay = y.getArray()
+        norm2, theta_norm2 = dot(column, column), dot(column, ay)
+        theta = theta_norm2 / norm2 if norm2 > 0.0 else 0.0
+        r = ay - theta * column
+        residuals.append(np.sqrt(max(dot(r, r), 0.0) / max(norm2, np.finfo(float).tiny)) / max(abs(theta), np.finfo(float).tiny))
+    x.destroy()
+    y.destroy()
+    return residual_weighted(start, np.asarray(residuals))
 
 
 def _carry(run: _Run) -> None:
@@ -481,6 +529,7 @@ def _carry(run: _Run) -> None:
             v.destroy()
     run.spaces = {}
     carried.preconditioner = _carried_preconditioner(run, kept)
+    carried.earlier = run.warm.as_earlier() if run.warm_started else None
     for name in ("lambda_min", "lambda_max"):
         s = solves.get(name, {})
         carried.values[name] = s.get("value", np.nan)

@@ -66,9 +66,10 @@ class Series:
                              key=lambda f: f["index"])
 
 
-def row_of(results, index: int, time: float, source: str, seconds: float, warm_started: bool) -> dict:
+def row_of(results, index: int, time: float, source: str, seconds: float, warm_started: int) -> dict:
     """The row of one snapshot's run (``output.results.Results``): its values, their relative error
-    estimates, N, the surface particles, the eigen-solve's and the whole run's seconds."""
+    estimates, N, the surface particles, the eigen-solve's and the whole run's seconds, and how many
+    earlier snapshots its solves started from (``warm_started``: 0 cold, 1, 2)."""
     solves = results.solves
     row = {
         "time": float(time), "index": int(index), "n_particles": int(results.n_particles),
@@ -78,7 +79,7 @@ def row_of(results, index: int, time: float, source: str, seconds: float, warm_s
         "lambda_min_error_estimate": float(solves.get("lambda_min", {}).get("relative_error_estimate", np.nan)),
         "lambda_max_error_estimate": float(solves.get("lambda_max", {}).get("relative_error_estimate", np.nan)),
         "n_surface": int(results.n_surface), "eigen_seconds": float(results.timings.get("extremes", np.nan)),
-        "seconds": float(seconds), "warm_started": bool(warm_started), "source": source,
+        "seconds": float(seconds), "warm_started": int(warm_started), "source": source,
     }
     if not results.symmetric:
         row["condition_number_2"] = float(results.condition_number_2)
@@ -153,8 +154,8 @@ def read_series(path: str) -> Series:
         ppe = {name: g["ppe_iterations"][name][()] for name in g["ppe_iterations"]} if "ppe_iterations" in g else {}
         rows = []
         for i in range(len(columns["index"])):
-            row = {key: (_text(v[i]) if key == "source" else bool(v[i]) if key == "warm_started"
-                         else int(v[i]) if key in _INTEGER else float(v[i])) for key, v in columns.items()}
+            row = {key: (_text(v[i]) if key == "source" else int(v[i]) if key in _INTEGER else float(v[i]))
+                   for key, v in columns.items()}
             if ppe:
                 row["ppe_iterations"] = {name: int(v[i]) for name, v in ppe.items()}
             rows.append(row)
@@ -289,7 +290,7 @@ def series_report_text(s: Series, results_name: str, figures=()) -> str:
             ["λ_min range", f"{_g(np.nanmin(_column(s, 'lambda_min')), 8)} … {_g(np.nanmax(_column(s, 'lambda_min')), 8)}"],
             ["λ_max range", f"{_g(np.nanmin(_column(s, 'lambda_max')), 8)} … {_g(np.nanmax(_column(s, 'lambda_max')), 8)}"],
             ["particles N", f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())} … {int(n.max())} (varies)"],
-            ["warm-started", f"{sum(r['warm_started'] for r in rows)} of {len(rows)}"],
+            ["warm-started", f"{sum(bool(r['warm_started']) for r in rows)} of {len(rows)}"],
             ["seconds (all snapshots, eigen-solves)", f"{_g(sum(_column(s, 'seconds')), 4)}, "
                                                        f"{_g(np.nansum(_column(s, 'eigen_seconds')), 4)}"],
         ]
@@ -302,7 +303,7 @@ def series_report_text(s: Series, results_name: str, figures=()) -> str:
             cells = [r["index"], _g(r["time"], 6) if timed else r["index"], f"`{os.path.basename(r['source'])}`",
                      r["n_particles"], _g(r["condition_number"], 10), _g(r["condition_number_error_estimate"], 2),
                      _g(r["lambda_min"], 10), _g(r["lambda_max"], 10), _g(r["seconds"], 3),
-                     "yes" if r["warm_started"] else "no"]
+                     ("no", "yes", "yes, 2")[min(int(r["warm_started"]), 2)]]
             cells += [r.get("ppe_iterations", {}).get(name, "—") for name in names]
             body.append(cells)
         parts += ["## Snapshots\n", _table(header, body)]

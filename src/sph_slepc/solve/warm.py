@@ -18,7 +18,7 @@ is still the next snapshot's own matrix's.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -38,10 +38,15 @@ class Carried:
     methods: dict = field(default_factory=dict)
     relative_errors: dict = field(default_factory=dict)
     preconditioner: object = None  # λ_min's set-up hierarchy (solve/petsc/reuse.py), or None
+    earlier: "Carried | None" = None  # the snapshot before this one's (its own earlier and hierarchy dropped)
 
     @property
     def n_particles(self) -> int:
         return len(self.positions)
+
+    def as_earlier(self) -> "Carried":
+        """This state as the next snapshot's ``earlier``: the same arrays, no hierarchy, no chain."""
+        return replace(self, preconditioner=None, earlier=None)
 
 
 @dataclass
@@ -177,10 +182,25 @@ def start_vectors(carried: Carried, name: str, mapping: Mapping, rows: np.ndarra
     return np.ascontiguousarray(out)
 
 
-def combined(columns: np.ndarray) -> np.ndarray:
-    """One start vector holding every column with equal weight (the columns are mapped unit
-    eigenvectors, of about unit norm): their sum, for a Krylov solve that starts from one vector."""
-    return np.asarray(columns, dtype=float).sum(axis=1)
+def extrapolated(latest: np.ndarray, earlier: np.ndarray, dot) -> np.ndarray:
+    """The linear extrapolation 2 y₁ − s y₂ in time of a unit eigenvector from the latest snapshot's
+    (``latest``, mapped) and the one before's (``earlier``, mapped), s = sign⟨y₁, y₂⟩ (an eigenvector's
+    sign is arbitrary); ``dot(a, b)``: the global inner product.  The start's error is then second
+    order in the step between snapshots, not first (docs/performance.md, "Warm starts")."""
+    s = 1.0 if dot(latest, earlier) >= 0.0 else -1.0
+    return 2.0 * latest - s * earlier
 
 
-__all__ = ["Carried", "Mapping", "combined", "fields_of", "previous_index", "start_vectors", "unique_identity"]
+def residual_weighted(columns: np.ndarray, relative_residuals: np.ndarray) -> np.ndarray:
+    """One start vector for a Krylov solve that starts from one: Σ_j y_j r_min/r_j, each mapped
+    unit eigenvector y_j weighted by the inverse of its relative residual r_j on the new operator.
+    Each vector's error then enters the start at its own level only: a nearly exact top vector is
+    not spoiled by the rougher ones, and they are not lost beneath it (with the top vector alone
+    Krylov–Schur took 10–12 restarts for the next two values, against 3; docs/performance.md)."""
+    columns = np.asarray(columns, dtype=float).reshape(len(columns), -1)
+    r = np.maximum(np.asarray(relative_residuals, dtype=float), np.finfo(float).tiny)
+    r = np.where(np.isfinite(r), r, np.inf)
+    return columns @ (r.min() / r)
+
+
+__all__ = ["Carried", "Mapping", "extrapolated", "fields_of", "previous_index", "residual_weighted", "start_vectors", "unique_identity"]
