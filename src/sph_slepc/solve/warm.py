@@ -13,8 +13,11 @@ The mapping (``previous_index``): a particle of the next snapshot takes the valu
 particle with the same identity (PySPH ``gid``, DualSPHysics ``Idp``, SPHinXsys particle ids:
 ``particles.IDENTITY_FIELDS``); one without (no identity in either file, or a new particle: inflow)
 takes the value of the nearest previous particle (a k-d tree, minimum image in a periodic box),
-so the two snapshots may have different N.  The start is only a guess: every value and residual
-is still the next snapshot's own matrix's.
+so the two snapshots may have different N.  ``Carried.earlier`` is the snapshot before's state
+(when that run was warm started too): its vectors, mapped the same way, span with the previous
+ones the extrapolation in time 2 y(t₁) − y(t₀) (``extrapolated``), whose error is second order in
+the step.  The start is only a guess: every value and residual is still the next snapshot's own
+matrix's.
 """
 from __future__ import annotations
 
