@@ -240,7 +240,7 @@ HEADER = (f"{'series':>12} {'N':>6} {'tol':>5} {'k':>2} {'cold s':>7} {'warm s':
 def line_of(r: dict) -> str:
     return (f"{r['series']:>12} {r['N']:>6} {r['tol']:>5.0e} {r['snapshot']:>2} {r['cold_s']:>7.3f} {r['warm_s']:>7.3f} "
             f"{r['ratio']:>5.2f} {r['warm_start_s'] + r['carry_s']:>5.3f} "
-            f"{str(r['cold_min_it']) + '/' + str(r['warm_min_it']):>10} {r.get('warm_from', 0):>4} {r['warm_pc_age']:>3} "
+            f"{str(r['cold_min_it']) + '/' + str(r['warm_min_it']):>10} {r['warm_from']:>4} {r['warm_pc_age']:>3} "
             f"{str(r['cold_max_it']) + '/' + str(r['warm_max_it']):>10} {r['lambda_min_warm']:>18.12g} "
             f"{r['est_min_warm']:>7.1e} {r['lambda_max_warm']:>17.12g} {r['est_max_warm']:>7.1e} "
             f"{r['difference_over_estimates']:>9.2f}")

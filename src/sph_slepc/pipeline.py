@@ -46,7 +46,7 @@ from .solve.petsc.extremes import solve_extremes
 from .solve.petsc.reuse import CarriedPreconditioner, permutation_to_previous, permuted_ksp
 from .solve.petsc.matrix import constant_vector, create_matrix, indicator_vectors, reduced_matrix
 from .solve.petsc.spectrum import gershgorin_upper, kpm_density
-from .solve.petsc.starts import box_faces, box_of_unknowns, starting_modes
+from .solve.petsc.starts import box_faces, box_of_unknowns, rayleigh_residual, starting_modes
 from .solve.progress import PROGRESS_SECONDS
 from .solve.warm import (
     MAX_MEAN_DISPLACEMENT,
@@ -490,24 +490,17 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
 def _one_start(run: _Run, start: np.ndarray, earlier: np.ndarray | None) -> np.ndarray:
     """The one vector a Krylov–Schur solve starts from: the carried vectors (extrapolated in time
     when the snapshot before is carried too and every particle matched by identity), each weighted
-    by the smallest of their relative residuals on this snapshot's operator over its own
-    (``warm.residual_weighted``)."""
-    dot = lambda a, b: run.comm.allreduce(float(a @ b), op=MPI.SUM)  # noqa: E731
+    by the inverse of its relative residual on this snapshot's operator (``warm.residual_weighted``)."""
     if earlier is not None and run.all_by_identity:
+        dot = lambda a, b: run.comm.allreduce(float(a @ b), op=MPI.SUM)  # noqa: E731
         start = np.column_stack([extrapolated(start[:, j], earlier[:, j], dot)
                                  for j in range(min(start.shape[1], earlier.shape[1]))])
-    x, y = run.operator.createVecs()
+    x = run.operator.createVecRight()
     residuals = []
     for column in start.T:
         x.setArray(np.ascontiguousarray(column))
-        run.operator.mult(x, y)
-        ay = y.getArray()
-        norm2, theta_norm2 = dot(column, column), dot(column, ay)
-        theta = theta_norm2 / norm2 if norm2 > 0.0 else 0.0
-        r = ay - theta * column
-        residuals.append(np.sqrt(max(dot(r, r), 0.0) / max(norm2, np.finfo(float).tiny)) / max(abs(theta), np.finfo(float).tiny))
+        residuals.append(rayleigh_residual(run.operator, x))
     x.destroy()
-    y.destroy()
     return residual_weighted(start, np.asarray(residuals))
 
 

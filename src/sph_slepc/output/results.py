@@ -97,6 +97,14 @@ def write_results(results: Results, path: str) -> None:
     write_atomically(path, _fill, results)
 
 
+def write_versions(attrs, versions: dict) -> None:
+    """sph_slepc's version and the stack's (``versions``: name -> version) as ``{name}_version``
+    attributes of a results or series file."""
+    attrs["sph_slepc_version"] = __version__
+    for key, value in versions.items():
+        attrs[f"{key}_version"] = value
+
+
 def write_atomically(path: str, fill, what) -> None:
     """``fill(h5py_file, what)`` into a temporary HDF5 file renamed over ``path`` (``replacing``)."""
     with replacing(path) as tmp:
@@ -145,9 +153,7 @@ def _fill(f: h5py.File, r: Results) -> None:
     if r.is_wall is not None or r.n_fluid >= 0:
         a["n_fluid"] = r.n_fluid
         a["n_wall"] = r.n_wall
-    a["sph_slepc_version"] = __version__
-    for key, value in r.versions.items():
-        a[f"{key}_version"] = value
+    write_versions(a, r.versions)
 
     p = f.create_group("particles")
     if r.positions is not None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import __version__
 from .report import _g
-from .results import replacing, write_atomically
+from .results import replacing, write_atomically, write_versions
 
 #: The per-snapshot datasets of ``series/`` (floats and integers; ``source`` is a string).
 COLUMNS = ("time", "index", "n_particles", "condition_number", "condition_number_error_estimate", "lambda_min",
@@ -109,9 +109,7 @@ def _fill(f: h5py.File, s: Series) -> None:
     a["mpi_size"] = s.mpi_size
     a["coordinates"] = s.coordinates
     a["coordinates_source"] = s.coordinates_source
-    a["sph_slepc_version"] = __version__
-    for key, value in s.versions.items():
-        a[f"{key}_version"] = value
+    write_versions(a, s.versions)
     g = f.create_group("series")
     rows = s.rows
     for key in COLUMNS:

@@ -198,8 +198,9 @@ def residual_weighted(columns: np.ndarray, relative_residuals: np.ndarray) -> np
     """One start vector for a Krylov solve that starts from one: Σ_j y_j r_min/r_j, each mapped
     unit eigenvector y_j weighted by the inverse of its relative residual r_j on the new operator.
     Each vector's error then enters the start at its own level only: a nearly exact top vector is
-    not spoiled by the rougher ones, and they are not lost beneath it (with the top vector alone
-    Krylov–Schur took 10–12 restarts for the next two values, against 3; docs/performance.md)."""
+    not spoiled by the rougher ones, and they are not lost beneath it (measured, docs/performance.md:
+    from the top vector alone Krylov–Schur took 3 restarts at most snapshots but 10–11 at some, the
+    next two values growing only from its error; from these weights 6 at every snapshot)."""
     columns = np.asarray(columns, dtype=float).reshape(len(columns), -1)
     r = np.maximum(np.asarray(relative_residuals, dtype=float), np.finfo(float).tiny)
     r = np.where(np.isfinite(r), r, np.inf)

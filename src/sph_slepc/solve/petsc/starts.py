@@ -1,5 +1,5 @@
 """The starting vectors of the λ_min solve: the lowest modes of -Δ in the box the unknowns fill
-(``theory/box_modes.py``), as PETSc vectors of the operator's rows."""
+(``theory/box_modes.py``), as PETSc vectors of the operator's rows; how near a start is."""
 from __future__ import annotations
 
 import numpy as np
@@ -66,3 +66,17 @@ def starting_modes(case, operator: PETSc.Mat, unknowns: np.ndarray, weights, com
         v.setArray(np.ascontiguousarray(column))
         out.append(v)
     return out
+
+
+def rayleigh_residual(mat: PETSc.Mat, x: PETSc.Vec) -> float:
+    """‖A x − θ x‖ / (|θ| ‖x‖) with θ = xᵀAx / xᵀx, the Rayleigh quotient (0-safe: inf for x = 0
+    or θ = 0)."""
+    y = x.duplicate()
+    mat.mult(x, y)
+    norm2 = x.dot(x)
+    theta = x.dot(y) / norm2 if norm2 > 0.0 else 0.0
+    y.axpy(-theta, x)
+    scale = abs(theta) * np.sqrt(norm2)
+    residual = y.norm() / scale if scale > 0.0 else np.inf
+    y.destroy()
+    return float(residual)
