@@ -1,7 +1,10 @@
 """What the commands share about their arguments (plain Python: no NumPy, PETSc or MPI), so that
 the subcommands, which live with their stage, need not import ``cli``: argparse's answer as an
-exit status, PETSc options split into a dictionary, the exit status of PETSc's input errors."""
+exit status, PETSc options split into a dictionary, the exit status of PETSc's input errors, the
+one-line failure."""
 from __future__ import annotations
+
+import sys
 
 #: PETSc error codes that mean a bad option value (exit 2): ARG_WRONG, ARG_OUTOFRANGE,
 #: ARG_INCOMP, ARG_UNKNOWN_TYPE, USER_INPUT.
@@ -10,6 +13,15 @@ PETSC_INPUT_ERRORS = (62, 63, 75, 86, 95)
 
 class UsageError(ValueError):
     pass
+
+
+def fail(comm, message: str, status: int, program: str = "sph_slepc") -> int:
+    """``program: message`` on rank 0's stderr, then ``status`` on every rank, once rank 0 has said
+    it (a rank that returned at once would let mpiexec end the job before rank 0's line got out)."""
+    if comm.rank == 0:
+        print(f"{program}: {message}", file=sys.stderr, flush=True)
+    comm.Barrier()
+    return status
 
 
 def parse_subcommand(parser, argv: list[str]):

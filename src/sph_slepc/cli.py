@@ -18,7 +18,7 @@ import os
 import sys
 
 from . import __version__
-from .arguments import UsageError, petsc_error_message, progress_seconds, scan_options, split_petsc_options
+from .arguments import UsageError, fail, petsc_error_message, progress_seconds, scan_options, split_petsc_options
 from .runtime import set_environment_defaults
 
 #: The subcommands: name -> (module with ``main(argv) -> exit status``, usage, what it does).
@@ -170,7 +170,7 @@ def main(argv: list[str]) -> int:
         check_particles(case)
         check_output_writable(case)
     except CaseError as exc:
-        return _fail(comm, f"{exc}", 2)
+        return fail(comm, f"{exc}", 2)
 
     from .pipeline import NotConvergedError, run_case
     from .output.results import write_results
@@ -185,17 +185,17 @@ def main(argv: list[str]) -> int:
         results = run_case(case, comm, split_petsc_options(petsc_args), quiet=quiet,
                            progress_seconds=args.progress)
     except SolverOptionError as exc:
-        return _fail(comm, f"{case.path}: {exc}; no results written", 2)
+        return fail(comm, f"{case.path}: {exc}; no results written", 2)
     except CaseError as exc:  # found by a stage (e.g. a free surface with no particle on it)
-        return _fail(comm, f"{exc}; no results written", 2)
+        return fail(comm, f"{exc}; no results written", 2)
     except KeyboardInterrupt:
         print(f"sph_slepc: {case.path}: interrupted; no results written", file=sys.stderr)
         return 130
     except NotConvergedError as exc:
-        return _fail(comm, f"{case.path}: {exc}; no results written", 1)
+        return fail(comm, f"{case.path}: {exc}; no results written", 1)
     except PETSc.Error as exc:  # e.g. -eps_type nonsense: PETSc's own last line, not a traceback
         message, status = petsc_error_message(exc)
-        return _fail(comm, f"{case.path}: {message}; no results written", status)
+        return fail(comm, f"{case.path}: {message}; no results written", status)
     if comm.rank == 0:
         write_results(results, case.output.file)
         if not quiet:
@@ -230,15 +230,6 @@ def _launcher_rank() -> int:
         if os.environ.get(key, "").isdigit():
             return int(os.environ[key])
     return 0
-
-
-def _fail(comm, message: str, status: int) -> int:
-    """``message`` on rank 0's stderr, then ``status`` on every rank, once rank 0 has said it (a
-    rank that returned at once would let mpiexec end the job before rank 0's line got out)."""
-    if comm.rank == 0:
-        print(f"sph_slepc: {message}", file=sys.stderr, flush=True)
-    comm.Barrier()
-    return status
 
 
 def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | None = None,
@@ -280,10 +271,7 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
                       f"{'does not fit' if too_big else 'fits'}")
         return True
     if indices:  # the same on every rank: a hard limit of this PETSc, before the memory
-        if comm.rank == 0:
-            print(f"sph_slepc: {case.path}: particles: {indices} (--dry-run shows the plan)", file=sys.stderr,
-                  flush=True)
-        comm.Barrier()  # rank 0's line out before any rank returns (see _fail)
+        fail(comm, f"{case.path}: particles: {indices} (--dry-run shows the plan)", 2)
         return False
     refuse = comm.allreduce(bool(too_big and node_rank == 0), op=MPI.LOR)
     if refuse and comm.rank == 0:
@@ -292,7 +280,7 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
               f"{plan.n_particles}) and {limit / 2**30:.1f} GiB is available; use fewer particles or more "
               f"machines (--dry-run shows the plan)", file=sys.stderr, flush=True)
     if refuse:
-        comm.Barrier()  # rank 0's line out before any rank returns (see _fail)
+        comm.Barrier()  # rank 0's line out before any rank returns (see arguments.fail)
     return not refuse
 
 

@@ -29,9 +29,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..arguments import UsageError, petsc_error_message, progress_seconds, scan_options, split_petsc_options
+from ..arguments import UsageError, fail, petsc_error_message, progress_seconds, scan_options, split_petsc_options
 
 PROG = "python -m sph_slepc series"
+#: The name its one-line errors start with.
+PROGRAM = "sph_slepc series"
 #: The options of a series, with the number of values each takes.
 OPTIONS = {"--output": 1, "--quiet": 0, "--verbose": 0, "--progress": 1, "--resume": 0, "--on-error": 1, "--cold": 0}
 ON_ERROR = ("stop", "skip")
@@ -108,7 +110,7 @@ def main(argv: list[str]) -> int:
         from mpi4py import MPI
 
         if MPI.COMM_WORLD.rank == 0:
-            print(f"sph_slepc series: {exc}", file=sys.stderr, flush=True)
+            print(f"{PROGRAM}: {exc}", file=sys.stderr, flush=True)
         return 2
     import petsc4py
 
@@ -125,14 +127,6 @@ def main(argv: list[str]) -> int:
 
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
-
-
-def _fail(comm, message: str, status: int) -> int:
-    """``message`` on rank 0's stderr, then ``status`` on every rank once it is out."""
-    if comm.rank == 0:
-        print(f"sph_slepc series: {message}", file=sys.stderr, flush=True)
-    comm.Barrier()
-    return status
 
 
 class _Stop(Exception):
@@ -155,7 +149,7 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
         first = load_case(args.case, args.output, snapshot=snaps.files[0])
         check_output_writable(first)
     except CaseError as exc:
-        return _fail(comm, str(exc), 2)
+        return fail(comm, str(exc), 2, PROGRAM)
     out = first.output.file
     here = os.path.dirname(os.path.abspath(args.case))
     sources = [os.path.relpath(f, here) for f in snaps.files]
@@ -164,7 +158,7 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
     if args.resume:
         problem = _resume(series, out, sources, args.case, comm)
         if problem:
-            return _fail(comm, problem, 2)
+            return fail(comm, problem, 2, PROGRAM)
     say = Reporter(comm, args.quiet)
     done = series.done
     todo = [i for i, s in enumerate(sources) if s not in done]
@@ -175,10 +169,10 @@ def run_series(args: SeriesArgs, comm, after_snapshot=None) -> int:
     try:
         _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_snapshot)
     except _Stop as stop:
-        return _fail(comm, f"{stop}; {len(series.rows)} finished snapshots kept in {out}", stop.status)
+        return fail(comm, f"{stop}; {len(series.rows)} finished snapshots kept in {out}", stop.status, PROGRAM)
     except KeyboardInterrupt:
         if comm.rank == 0:
-            print(f"sph_slepc series: {args.case}: interrupted; {len(series.rows)} finished snapshots kept in {out}",
+            print(f"{PROGRAM}: {args.case}: interrupted; {len(series.rows)} finished snapshots kept in {out}",
                   file=sys.stderr, flush=True)
         return 130
     if comm.rank == 0:
@@ -282,8 +276,7 @@ def _failed(args, comm, series, out, i, t, source, kind, reason, status, say) ->
     series.fail({"index": i, "time": float(t), "source": source, "kind": kind, "reason": reason})
     if comm.rank == 0:
         write_series(series, out)
-    if comm.rank == 0:
-        print(f"sph_slepc series: skipped [{i + 1}/{series.n_snapshots}] {source}: {kind}: {reason}",
+        print(f"{PROGRAM}: skipped [{i + 1}/{series.n_snapshots}] {source}: {kind}: {reason}",
               file=sys.stderr, flush=True)
 
 
