@@ -463,10 +463,9 @@ def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None
 
 def _warm_initial(run: _Run, methods: dict) -> dict:
     """{name: [Vec]} of the warm start: every carried vector for a solve that searches its whole
-    start (the Davidson methods: the previous lowest shell); for a Krylov–Schur solve (which starts
-    from one vector) the previous end's own vector when every particle was matched by identity, else
-    the sum of them all (measured, docs/performance.md: λ_max 3 restarts from the vector against 6
-    from the sum by identity; 10–12 against 4–7 by position); nothing for the Lanczos run."""
+    start (the Davidson methods: the previous lowest shell, and the one before's when it is carried:
+    their span holds the extrapolation in time); for a Krylov–Schur solve (which starts from one
+    vector) the one vector of ``_one_start``; nothing for the Lanczos run."""
     out = {}
     for name, start in run.starts.items():
         method, user = methods[name], run.options
