@@ -88,3 +88,65 @@ def test_a_regular_set_has_no_detached_particle(tmp_path, comm, capsys, write_ca
     capsys.readouterr()
     run_case(case, comm)
     assert "nearly detached" not in capsys.readouterr().out
+
+
+def test_a_nearly_detached_group_is_named_with_the_rayleigh_quotient_of_its_indicator(tmp_path, comm, capsys,
+                                                                                       write_case):
+    """A 10 × 10 free-surface set and a droplet of three particles, one of them held by a single pair
+    just inside the support: no diagonal is small (the droplet's own pairs are strong), but the
+    droplet's indicator x = 1_G − (3/N) 1 gives λ_min ≤ xᵀAx/xᵀx, which the run prints; checked
+    against the test's own −L and a dense eigensolve, on 1 and 2 ranks."""
+    import re
+
+    from sph_slepc.config import load_case
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.operator.reference import dense_minus_laplacian
+    from sph_slepc.pipeline import run_case
+
+    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
+    cells = np.stack(np.meshgrid(np.arange(10), np.arange(10), indexing="ij"), -1).reshape(-1, 2) + 0.5
+    edge = 0.5 - (kernel.support_radius - 0.02)  # only (0.5, 0.5) within its support
+    droplet = np.array([[edge, 0.5], [edge - 1.0, 0.5], [edge - 1.0, -0.5]])
+    x = np.concatenate([cells, droplet])
+    path = tmp_path / "droplet.csv"
+    np.savetxt(path, x, delimiter=",", header="x,y", comments="")
+    case = load_case(write_case({"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
+                                 "solve": {"extremes": False, "spectrum": "full"},
+                                 "output": {"file": str(tmp_path / "r.h5"), "plots": False}}))
+    capsys.readouterr()
+    run_case(case, comm)
+    said = capsys.readouterr().out
+    a = dense_minus_laplacian(kernel, x, 1.0)
+    dense = np.linalg.eigvalsh(a)
+    indicator = np.zeros(len(x))
+    indicator[len(cells):] = 1.0
+    indicator -= indicator.mean()
+    quotient = indicator @ a @ indicator / (indicator @ indicator)
+    diagonal = np.diag(a)
+    assert diagonal.max() / diagonal.min() < 1e4  # no single row says it
+    assert dense[1] <= quotient and diagonal.max() / quotient > 1e4
+    if comm.rank != 0:
+        return
+    line = next(s for s in said.splitlines() if "nearly detached" in s)
+    assert "a group of 3 particles" in line
+    centre = droplet.mean(axis=0)
+    assert f"around ({centre[0]:.6g}, {centre[1]:.6g})" in line
+    bound, kappa_low = (float(v) for v in re.search(r"λ_min ≤ (\S+) and κ ≥ (\S+) from", line).groups())
+    assert bound == pytest.approx(quotient, rel=1e-2)  # printed to 3 digits
+    assert dense[1] <= bound * (1 + 1e-2) and dense[-1] / dense[1] >= kappa_low * (1 - 1e-2)
+
+
+def test_strong_part_keeps_the_diagonal_and_the_entries_above_the_threshold(comm):
+    """``LocalRows.strong_part`` against SciPy's own filtering of the same rows."""
+    from sph_slepc.operator.laplacian import LocalRows
+
+    rng = np.random.default_rng(3)
+    n = 30
+    dense = rng.normal(size=(n, n)) * (rng.random((n, n)) < 0.3)
+    dense = dense + dense.T + np.diag(np.full(n, 0.01))
+    start, end = ownership_range(n, comm.rank, comm.size)
+    rows = LocalRows.from_scipy(sp.csr_matrix(dense[start:end]), start)
+    kept = rows.strong_part(1.0).to_scipy().toarray()
+    expected = np.where(np.abs(dense[start:end]) >= 1.0, dense[start:end], 0.0)
+    expected[np.arange(end - start), np.arange(start, end)] = dense[np.arange(start, end), np.arange(start, end)]
+    np.testing.assert_array_equal(kept, expected)

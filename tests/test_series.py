@@ -405,3 +405,33 @@ def test_sigterm_keeps_the_finished_snapshots_and_resume_completes_them(tmp_path
     with h5py.File(out, "r") as f:
         assert [x.decode() for x in f["series/source"][()]] == [f"run/big_{k}.hdf5" for k in range(16)]
         np.testing.assert_array_equal(f["series/time"][()], 0.1 * np.arange(16))
+
+
+def test_a_jump_of_kappa_is_explained_by_the_nearly_detached_group_in_the_series_file(tmp_path, comm):
+    """The DualSPHysics-shaped sample of PySPH's dam break (three snapshots, N = 2 278, κ by LAPACK):
+    at t = 0 no particle is detached; at t = 0.8 s κ ≈ 5.7e12 from a droplet of three particles
+    held by one pair of 7e-13 of the largest row sum, at the last a single splash particle. The
+    series file holds κ's lower bound from one indicator beside κ: a bound (within κ's own
+    rounding, ε‖A‖/λ_min ≈ 1e-3 here) and, where the run warned, most of κ."""
+    pytest.importorskip("petsc4py")
+    folder = os.path.join(os.path.dirname(__file__), "..", "cases", "data", "series", "dualsphysics-dam-break-2d")
+    case = tmp_path / "dsph.yaml"
+    case.write_text(yaml.safe_dump({
+        "particles": {"kind": "file", "path": os.path.abspath(folder) + "/Part_*.vtk", "dim": 2, "spacing": 0.03,
+                      "volumes": "m/rho"},
+        "kernel": {"name": "quintic-spline", "h_over_dr": 1.3},
+        "solve": {"extremes": False, "spectrum": "full"},
+        "output": {"file": str(tmp_path / "dsph.h5"), "plots": False}}))
+    out = tmp_path / "out.h5"
+    assert run_series([str(case), "--output", str(out), "--quiet"]) == 0
+    if comm.rank != 0:
+        return
+    with h5py.File(out, "r") as f:
+        s = {key: f["series"][key][()] for key in f["series"]}
+    kappa, bound = s["condition_number"], s["kappa_lower_bound"]
+    np.testing.assert_array_equal(s["n_detached"], [0, 3, 1])
+    assert np.all(bound <= kappa * (1 + 1e-2))
+    assert kappa[0] < 1e4 and np.all(kappa[1:] > 1e6)
+    assert np.all(bound[1:] >= 0.5 * kappa[1:])
+    report = (out.parent / "out.md").read_text()
+    assert f"| 3 (κ ≥ {bound[1]:.3g}) |" in report and f"| 1 (κ ≥ {bound[2]:.3g}) |" in report

@@ -39,7 +39,7 @@ from .solve.methods import (
     lambda_min_nev,
     preconditioner_radius,
 )
-from .solve.petsc.components import connected_components
+from .solve.petsc.components import connected_components, weakest_groups
 from .solve.petsc.conditioning import study_gmres, study_preconditioners
 from .solve.petsc.eigen import NotConvergedError, full_spectrum
 from .solve.petsc.extremes import solve_extremes
@@ -100,6 +100,8 @@ class _Run:
     pc_nnz: int = -1
     n_components: int = 1
     labels: np.ndarray | None = None
+    strong_labels: np.ndarray | None = None  # own rows' groups of the strong links (sets that are not lattices)
+    weak_groups: list | None = None  # groups (arrays of those labels) hanging on by the weakest links
     mat: PETSc.Mat | None = None
     pc_mat: PETSc.Mat | None = None
     null_space: list = field(default_factory=list)
@@ -247,46 +249,94 @@ def _multigrid_matrix(run: _Run) -> None:
 
 
 def _components(run: _Run) -> None:
+    """The connected components of the neighbour graph (the null space, Eq. (3)); on a set that is
+    not a lattice (a snapshot, a splash) also those of its strong links (``DETACHED_LINK``)."""
     release_freed_memory()
     run.n_components, run.labels = connected_components(run.rows, run.comm)
+    if run.symmetric and not run.particles.is_lattice:
+        d = run.rows.diagonal()
+        top = run.comm.allreduce(float(d.max()) if len(d) else 0.0, op=MPI.MAX)
+        strong = run.rows.strong_part(DETACHED_LINK * top)
+        n_strong, run.strong_labels = connected_components(strong, run.comm)
+        del strong
+        run.weak_groups = weakest_groups(run.rows, run.labels, run.n_components, run.strong_labels, n_strong,
+                                         DETACHED_LINK * top, run.comm, DETACHED_GROUPS)
     release_freed_memory()
-    if run.symmetric:
-        _nearly_detached(run)
 
 
-#: A warning when the diagonal alone bounds κ above this (a particle held by a coupling this much
-#: weaker than the strongest row's: a splash, a stray particle).
+#: A warning when a Rayleigh quotient bounds κ above this (a particle or a group held by
+#: couplings this much weaker than the strongest row's: a splash, a droplet, a stray particle).
 DETACHED_KAPPA = 1e4
+#: The links a nearly detached group is looked for along: those weaker than this share of the
+#: largest row sum (a group that hangs on by such links only is a component of the others' graph).
+DETACHED_LINK = 1.0 / DETACHED_KAPPA
+#: The groups of the strong links' graph whose Rayleigh quotients are taken (the fewest particles first).
+DETACHED_GROUPS = 8
 
 
 def _nearly_detached(run: _Run) -> None:
-    """The particle a with the smallest non-zero diagonal D_a of the operator's rows, and what the
-    diagonal alone says: x = e_a − (V_a^½/Σ_c V) V^½1_c (orthogonal to the null space of a's
-    component c) gives xᵀSx = D_a and ‖x‖² = 1 − V_a/Σ_c V, so λ_min ≤ D_a/(1 − V_a/Σ_c V)
-    (λ_min ≤ D_a, less, when rows are removed: Dirichlet, pinned), and λ_max ≥ max_b D_b: κ ≥
-    max_b D_b (1 − V_a/Σ_c V)/D_a (docs/solvers.md §7).  Warned when above ``DETACHED_KAPPA``."""
-    comm, rows = run.comm, run.rows
-    d = rows.diagonal()
-    kept = np.ones(len(d), dtype=bool) if run.surface is None else ~run.surface
-    if run.case.solve.constant_mode == "pin" and run.start == 0 and len(kept):
-        kept[0] = False  # the pinned particle's row is removed
-    coupled = kept & (d > 0.0)  # an isolated particle is a component of its own, deflated
-    top = comm.allreduce(float(d[coupled].max()) if coupled.any() else 0.0, op=MPI.MAX)
-    local = (float(d[coupled].min()), int(run.start + np.flatnonzero(coupled)[np.argmin(d[coupled])])) \
-        if coupled.any() else (np.inf, -1)
+    """The particles whose indicator bounds the spectrum most (docs/solvers.md §7): for a set G of
+    the operator's rows, u = V^½ 1_G with the null vectors z removed gives
+    λ_min ≤ uᵀAu / (uᵀu − Σ_z (zᵀu)²) (for G = {a}: D_a/(1 − V_a/Σ_c V), or D_a with rows
+    removed), and λ_max ≥ max_b D_b.  G is the particle with the smallest non-zero diagonal, and
+    on a set that is not a lattice each of the ``DETACHED_GROUPS`` groups of the strong links' graph
+    whose quotients on the rows before any removal are the smallest (``components.weakest_groups``);
+    warned when κ's bound passes ``DETACHED_KAPPA``."""
+    comm, operator = run.comm, run.operator
+    d = operator.getDiagonal()
+    diagonal = d.getArray().copy()
+    rows = run.kept_rows
+    top = comm.allreduce(float(diagonal.max()) if len(diagonal) else 0.0, op=MPI.MAX)
+    coupled = diagonal > 0.0  # an isolated particle is a component of its own, deflated
+    local = ((float(diagonal[coupled].min()), int(rows[coupled][np.argmin(diagonal[coupled])]))
+             if coupled.any() else (np.inf, -1))
     low, a = comm.allreduce(local, op=MPI.MIN)
-    if a < 0 or top <= 0.0 or top / low <= DETACHED_KAPPA:
+    if top <= 0.0 or a < 0:
+        d.destroy()
         return
-    volumes = run.particles.volumes(np.arange(run.start, run.end))
-    per_component = comm.allreduce(np.bincount(run.labels, weights=volumes, minlength=run.n_components), op=MPI.SUM)
-    label = comm.allreduce(int(run.labels[a - run.start]) if run.start <= a < run.end else -1, op=MPI.MAX)
-    v_a = float(run.particles.volumes([a])[0])
-    share = v_a / per_component[label]  # with rows removed (Dirichlet, pinned) λ_min ≤ D_a, below this
-    bound = low / (1.0 - share) if share < 1.0 else low
-    where = ", ".join(f"{x:.6g}" for x in run.particles.positions([a])[0])
-    run.say(f"  warning: particle {a} (at {where}) is nearly detached: its diagonal is {low / top:.1e} of the "
-            f"largest, so λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g} from the diagonal alone (a splash or a "
-            "stray particle: remove it, or put p = 0 on it with free_surface: dirichlet)")
+    groups = [(rows == a, low)]
+    if run.weak_groups is not None:
+        own = run.strong_labels[rows - run.start]
+        groups += [(np.isin(own, members), link) for members, link in run.weak_groups]
+    weights = run.kept_weights
+    u, product = operator.createVecRight(), operator.createVecLeft()
+    best = (np.inf, 0, None, 0.0)
+    for members, link in groups:
+        u.setArray(np.where(members, 1.0 if weights is None else weights, 0.0))
+        operator.mult(u, product)
+        norm2 = u.dot(u) - sum(z.dot(u) ** 2 for z in run.deflation)
+        count = comm.allreduce(int(members.sum()), op=MPI.SUM)
+        if count and norm2 > 1e-12 * u.dot(u):
+            bound = u.dot(product) / norm2
+            if bound < best[0]:
+                best = (bound, count, members, link)
+    for v in (u, product, d):
+        v.destroy()
+    bound, count, members, link = best
+    if not np.isfinite(bound) or bound <= 0.0:
+        return
+    run.results.kappa_lower_bound = top / bound
+    if top / bound <= DETACHED_KAPPA:
+        return
+    run.results.n_detached = count
+    kappa = f"λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g}"
+    positions = run.particles.positions(rows[members])
+    first = comm.allreduce(int(rows[members].min()) if members.any() else np.iinfo(np.int64).max, op=MPI.MIN)
+    if count == 1:
+        where = ", ".join(f"{x:.6g}" for x in run.particles.positions([first])[0])
+        share = comm.allreduce(float(diagonal[members].sum()), op=MPI.SUM) / top
+        run.say(f"  warning: particle {first} (at {where}) is nearly detached: its diagonal is {share:.1e} of the "
+                f"largest, so {kappa} from its row alone (a splash or a stray particle: remove it, or put p = 0 "
+                "on it with free_surface: dirichlet)")
+        return
+    centre = comm.allreduce(positions.sum(axis=0), op=MPI.SUM) / count
+    extent = comm.allreduce(float(np.linalg.norm(positions - centre, axis=1).max()) if len(positions) else 0.0,
+                            op=MPI.MAX)
+    run.say(f"  warning: a group of {count} particles (the first {first}) around "
+            f"({', '.join(f'{x:.6g}' for x in centre)}), all within {extent / run.particles.spacing:.3g} δr of it, "
+            f"is nearly detached: its strongest link to the rest is {link / top:.1e} of the largest row sum, so "
+            f"{kappa} from these particles alone (a splash or a droplet: remove them, or put p = 0 on them "
+            "with free_surface: dirichlet)")
 
 
 def _wall_rows(run: _Run) -> None:
@@ -897,6 +947,8 @@ STAGES = (
     ("reduction", _reduction,
      lambda r: r.mat is not None and (r.case.surface.dirichlet or r.case.solve.constant_mode == "pin"),
      "no particle pinned or removed"),
+    ("detached", _nearly_detached, lambda r: r.operator is not None and r.labels is not None and r.symmetric,
+     "no symmetric operator assembled"),
     ("warm_start", _warm_start, lambda r: r.warm is not None and _warm_solves(r),
      "a cold run (no previous snapshot), or no symmetric extremes solved"),
     ("extremes", _extremes, lambda r: r.case.solve.extremes, "solve.extremes is false"),

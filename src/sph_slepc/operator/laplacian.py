@@ -84,6 +84,23 @@ class LocalRows:
         out[own[on_diagonal]] = self.diag_data[on_diagonal]
         return out
 
+    def strong_part(self, threshold: float) -> "LocalRows":
+        """The rows with only the diagonal and the entries with |S_ab| ≥ ``threshold`` (a copy):
+        the graph of the strong links, whose components inside a component of the whole graph
+        are the groups that hang on by weak links only (``pipeline._nearly_detached``)."""
+        def keep(indptr, indices, data, own_diagonal):
+            mask = np.abs(data) >= threshold
+            if own_diagonal:
+                row = np.repeat(np.arange(self.n_rows, dtype=indices.dtype), np.diff(indptr))
+                mask |= indices == row
+            kept_before = np.r_[0, np.cumsum(mask)]  # entries kept before each entry
+            where = np.flatnonzero(mask)
+            return kept_before[indptr].astype(INDEX_DTYPE), indices[where], data[where]
+
+        diag = keep(self.diag_indptr, self.diag_indices, self.diag_data, True)
+        off = keep(self.off_indptr, self.off_indices, self.off_data, False)
+        return LocalRows(self.row_start, self.n_global, *diag, *off, null_weights=self.null_weights)
+
     @classmethod
     def from_scipy(cls, rows: sp.csr_matrix, row_start: int, null_weights=None) -> "LocalRows":
         """The split form of ``rows`` (own rows × global columns, as ``to_scipy`` gives them)."""

@@ -88,6 +88,10 @@ def _particle_set(r: dict) -> str:
         rows.append(["free-surface particles (p = 0)", f"{r.get('n_surface')} by {r['surface_rule']}"])
     if "n_wall" in r:
         rows.append(["unknowns", f"{r.get('n_fluid')} fluid and {r['n_wall']} wall particles"])
+    if "kappa_lower_bound" in r:
+        detached = int(r.get("n_detached", 0))
+        rows.append(["κ from one indicator (lower bound)", f"{_g(r['kappa_lower_bound'], 4)}" + (
+            f": {detached} nearly detached particle(s) (the run's warning)" if detached else "")])
     case = str(r.get("case", "")).rstrip()
     return ("## The particle set\n\n" + _table(["", ""], rows)
             + f"\n<details><summary>case file</summary>\n\n```yaml\n{case}\n```\n\n</details>\n")

@@ -69,6 +69,8 @@ class Results:
     ghosts: list = field(default_factory=list)  # per rank: ghost entries a product of -L receives (its halo)
     preconditioned: dict = field(default_factory=dict)  # name -> PreconditionedResult.as_dict()
     versions: dict = field(default_factory=dict)
+    kappa_lower_bound: float = float("nan")  # max D over the smallest indicator quotient (pipeline._nearly_detached)
+    n_detached: int = 0  # the particles of the nearly detached particle or group warned about (0: none)
     warm_started: int = 0  # a series' snapshot: its solves started from 0 (cold), 1 or 2 earlier snapshots (not written)
     carried: object = None  # what a series' next snapshot starts from (solve.warm.Carried; not written)
 
@@ -143,6 +145,9 @@ def _fill(f: h5py.File, r: Results) -> None:
         if r.surface is not None:
             a["surface_rule"] = r.surface_rule
             a["n_surface"] = r.n_surface
+    if np.isfinite(r.kappa_lower_bound):
+        a["kappa_lower_bound"] = r.kappa_lower_bound
+        a["n_detached"] = r.n_detached
     if r.walls:
         a["walls"] = r.walls
     if r.wall_source:

@@ -24,10 +24,12 @@ from .results import replacing, write_atomically, write_versions
 #: The per-snapshot datasets of ``series/`` (floats and integers; ``source`` is a string).
 COLUMNS = ("time", "index", "n_particles", "condition_number", "condition_number_error_estimate", "lambda_min",
            "lambda_min_error_estimate", "lambda_max", "lambda_max_error_estimate", "n_surface", "eigen_seconds",
-           "seconds", "warm_started", "source")
+           "seconds", "warm_started", "kappa_lower_bound", "n_detached", "source")
+#: Columns a series file written before them may lack, and what they read as.
+LATER_COLUMNS = {"kappa_lower_bound": np.nan, "n_detached": 0}
 #: Columns of non-symmetric operators only (κ₂ = σ_max/σ_min).
 NONSYMMETRIC_COLUMNS = ("condition_number_2", "condition_number_2_error_estimate")
-_INTEGER = {"index": np.int64, "n_particles": np.int64, "n_surface": np.int64, "warm_started": np.int8}
+_INTEGER = {"index": np.int64, "n_particles": np.int64, "n_surface": np.int64, "warm_started": np.int8, "n_detached": np.int64}
 #: A relative error below this is drawn without error bars (they would be thinner than the line).
 VISIBLE_ERROR = 1e-3
 
@@ -69,7 +71,8 @@ class Series:
 def row_of(results, index: int, time: float, source: str, seconds: float, warm_started: int) -> dict:
     """The row of one snapshot's run (``output.results.Results``): its values, their relative error
     estimates, N, the surface particles, the eigen-solve's and the whole run's seconds, and how many
-    earlier snapshots its solves started from (``warm_started``: 0 cold, 1, 2)."""
+    earlier snapshots its solves started from (``warm_started``: 0 cold, 1, 2), and κ's lower bound from
+    one indicator with the particles of a nearly detached group (``pipeline._nearly_detached``)."""
     solves = results.solves
     row = {
         "time": float(time), "index": int(index), "n_particles": int(results.n_particles),
@@ -79,7 +82,8 @@ def row_of(results, index: int, time: float, source: str, seconds: float, warm_s
         "lambda_min_error_estimate": float(solves.get("lambda_min", {}).get("relative_error_estimate", np.nan)),
         "lambda_max_error_estimate": float(solves.get("lambda_max", {}).get("relative_error_estimate", np.nan)),
         "n_surface": int(results.n_surface), "eigen_seconds": float(results.timings.get("extremes", np.nan)),
-        "seconds": float(seconds), "warm_started": int(warm_started), "source": source,
+        "seconds": float(seconds), "warm_started": int(warm_started),
+        "kappa_lower_bound": float(results.kappa_lower_bound), "n_detached": int(results.n_detached), "source": source,
     }
     if not results.symmetric:
         row["condition_number_2"] = float(results.condition_number_2)
@@ -145,7 +149,8 @@ def read_series(path: str) -> Series:
         if _text(a.get("kind", "")) != "series" or "series" not in f:
             raise ValueError(f"{path}: not a series file (no series group; a single run's results?)")
         g = f["series"]
-        columns = {key: g[key][()] for key in COLUMNS}
+        n_rows = len(g["index"])
+        columns = {key: g[key][()] if key in g else np.full(n_rows, LATER_COLUMNS[key]) for key in COLUMNS}
         for key in NONSYMMETRIC_COLUMNS:
             if key in g:
                 columns[key] = g[key][()]
@@ -181,6 +186,12 @@ def _abscissa(s: Series) -> tuple[np.ndarray, str]:
 
 def _column(s: Series, key: str) -> np.ndarray:
     return np.array([r.get(key, np.nan) for r in s.rows], float)
+
+
+def _largest(values: np.ndarray) -> float:
+    """The largest finite value, NaN when there is none (a full spectrum has no error estimate)."""
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if len(finite) else np.nan
 
 
 def _with_errors(ax, x, y, relative, label, **style):
@@ -284,7 +295,7 @@ def series_report_text(s: Series, results_name: str, figures=()) -> str:
             ["κ largest", f"{_g(top['condition_number'], 10)} at {where(top)}"],
             ["κ smallest", f"{_g(low['condition_number'], 10)} at {where(low)}"],
             ["κ median", _g(np.median(kappa), 10)],
-            ["κ relative error estimate, largest", f"{_g(np.nanmax(_column(s, 'condition_number_error_estimate')), 2)}"],
+            ["κ relative error estimate, largest", _g(_largest(_column(s, 'condition_number_error_estimate')), 2)],
             ["λ_min range", f"{_g(np.nanmin(_column(s, 'lambda_min')), 8)} … {_g(np.nanmax(_column(s, 'lambda_min')), 8)}"],
             ["λ_max range", f"{_g(np.nanmin(_column(s, 'lambda_max')), 8)} … {_g(np.nanmax(_column(s, 'lambda_max')), 8)}"],
             ["particles N", f"{int(n.min())}" if n.min() == n.max() else f"{int(n.min())} … {int(n.max())} (varies)"],
@@ -294,14 +305,16 @@ def series_report_text(s: Series, results_name: str, figures=()) -> str:
         ]
         parts += ["## Summary\n", _table(["quantity", "value"], summary)]
         names = sorted({name for r in rows for name in r.get("ppe_iterations", {})})
-        header = ["#", "t" if timed else "index", "file", "N", "κ", "rel. err.", "λ_min", "λ_max", "s", "warm"]
+        header = ["#", "t" if timed else "index", "file", "N", "κ", "rel. err.", "λ_min", "λ_max", "s", "warm",
+                  "detached"]
         header += [f"PPE its {name}" for name in names]
         body = []
         for r in rows:
             cells = [r["index"], _g(r["time"], 6) if timed else r["index"], f"`{os.path.basename(r['source'])}`",
                      r["n_particles"], _g(r["condition_number"], 10), _g(r["condition_number_error_estimate"], 2),
                      _g(r["lambda_min"], 10), _g(r["lambda_max"], 10), _g(r["seconds"], 3),
-                     ("no", "yes", "yes, 2")[min(int(r["warm_started"]), 2)]]
+                     ("no", "yes", "yes, 2")[min(int(r["warm_started"]), 2)],
+                     f"{int(r['n_detached'])} (κ ≥ {_g(r['kappa_lower_bound'], 3)})" if r.get("n_detached") else "—"]
             cells += [r.get("ppe_iterations", {}).get(name, "—") for name in names]
             body.append(cells)
         parts += ["## Snapshots\n", _table(header, body)]
