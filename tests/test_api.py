@@ -128,3 +128,31 @@ def test_bad_input_is_a_one_line_case_error():
     with pytest.raises(sph_slepc.CaseError, match="particles: from_arrays"):
         sph_slepc.run(x)
     assert issubclass(sph_slepc.NotConvergedError, RuntimeError)
+
+
+def test_a_series_from_arrays_is_warm_started_and_each_snapshot_its_own_dense_kappa(comm):
+    """Three snapshots of a periodic 12 × 12 set (jittered, then moved by a smooth shear a little
+    each time), named by ``identity`` in a different order in each: ``run_series`` starts the
+    second from the first's eigenvectors and the third from both (warm_started 0, 1, 2), and
+    each κ is the dense eigensolve's of the test's own −L."""
+    n, kernel = 12, make_kernel("wendland-c2", 2, 2.0, 1.0)
+    rng = np.random.default_rng(5)
+    cells = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 2) + 0.5
+    cells += rng.uniform(-0.2, 0.2, cells.shape)
+    snapshots, references = [], []
+    for k in range(3):
+        x = cells.copy()
+        x[:, 0] += 0.05 * k * np.sin(2 * np.pi * x[:, 1] / n)
+        x = np.mod(x, n)
+        order = rng.permutation(len(x))
+        snapshots.append(sph_slepc.from_arrays(x[order], spacing=1.0, box=[n, n], identity=order))
+        from sph_slepc.operator.reference import dense_minus_laplacian
+
+        values = np.linalg.eigvalsh(dense_minus_laplacian(kernel, x, 1.0, box=np.array([n, n], float)))
+        references.append(values[-1] / values[1])
+    results = sph_slepc.run_series(iter(snapshots), "wendland-c2", 2.0, comm=comm, tol=1e-10)
+    assert [r.warm_started for r in results] == [0, 1, 2]
+    for r, kappa in zip(results, references):
+        assert r.condition_number == pytest.approx(kappa, rel=1e-8)
+        assert r.condition_number_error_estimate < 1e-9
+        assert r.kappa_lower_bound <= r.condition_number and r.n_detached == 0

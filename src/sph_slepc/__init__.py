@@ -3,7 +3,7 @@
 The package is laid out by stage (docs/architecture.md): ``arguments`` and ``runtime`` (leaves),
 ``kernels``, ``particles``, ``operator``, ``theory``, ``solve``, ``output``, ``config``,
 ``pipeline``, ``api``, ``studies``, ``cli``; each may import only those before it.  The Python API
-(``from sph_slepc import from_arrays, from_file, lattice, run``) is ``api``, loaded on first use.  The numerics
+(``from sph_slepc import from_arrays, from_file, lattice, run, run_series``) is ``api``, loaded on first use.  The numerics
 (``kernels``, ``particles``, ``operator``, ``theory``, ``solve.methods``/``plan``/
 ``preconditioners``/``memory``, ``output``, ``config``) import without PETSc or MPI; the
 distributed parts live in ``sph_slepc.solve.petsc``, ``sph_slepc.pipeline``, ``sph_slepc.cli``
@@ -13,7 +13,7 @@ __version__ = "0.1.0"
 
 #: The Python API (``sph_slepc.api``), imported on first use so that ``import sph_slepc`` and the
 #: numerics stay free of PETSc and MPI.
-_API = ("from_arrays", "from_file", "lattice", "run", "make_case", "Result", "Eigenvalue", "ParticleSpec",
+_API = ("from_arrays", "from_file", "lattice", "run", "run_series", "make_case", "Result", "Eigenvalue", "ParticleSpec",
         "CaseError")
 
 

@@ -10,6 +10,13 @@ lattice, and a run on a given communicator, with typed results::
     result = sph_slepc.run(particles, kernel="wendland-c2", h_over_dr=2.0, tol=1e-8)
     result.condition_number, result.lambda_min.value, result.lambda_min.relative_error_estimate
 
+A simulation's outputs, each solve started from the snapshot before's eigenvectors (the
+``series`` command's runs)::
+
+    results = sph_slepc.run_series(sph_slepc.from_arrays(x, spacing=0.01, identity=ids) for x, ids in outputs,
+                                   tol=1e-8)
+    [r.condition_number for r in results], [r.warm_started for r in results]
+
 A run is the command line's: the arguments become a case (the keys of ``docs/case-file.md``),
 validated by ``config.case_from_mapping`` as a case file is, and run by ``pipeline.run_case``
 on ``comm`` (default ``COMM_SELF``; under mpiexec give ``MPI.COMM_WORLD``, collectively). Bad
@@ -20,8 +27,8 @@ May import: every stage below ``studies`` (``config``, ``pipeline``, ``output``,
 only ``runs`` touches PETSc (through ``pipeline``), when a run starts.
 """
 from ..config import CaseError
-from .runs import Eigenvalue, Result, make_case, run
+from .runs import Eigenvalue, Result, make_case, run, run_series
 from .sets import ParticleSpec, from_arrays, from_file, lattice
 
 __all__ = ["ParticleSpec", "Eigenvalue", "Result", "from_arrays", "from_file", "lattice", "make_case", "run",
-           "CaseError"]
+           "run_series", "CaseError"]

@@ -56,6 +56,9 @@ class Result:
     results: Results
     condition_number_2: float = float("nan")  # a non-symmetric operator's σ_max/σ_min
     values_from: str = "numerical"
+    warm_started: int = 0  # in a series: the earlier snapshots its solves started from (0 cold, 1, 2)
+    kappa_lower_bound: float = float("nan")  # κ ≥ this from one particle's or group's indicator
+    n_detached: int = 0  # the particles of a nearly detached particle or group (0: none warned about)
 
     def write(self, path: str) -> None:
         """The results file (HDF5, docs/results-file.md), as the command line writes it; call it
@@ -96,6 +99,30 @@ def run(particles: ParticleSpec, kernel: str = "wendland-c2", h_over_dr: float =
     ``petsc_options`` ({"eps_ncv": "64", "lambda_max_eps_view": ""}) win over them, as on the
     command line; ``quiet=False`` prints the run's log (rank 0); ``eigenvectors`` keeps the
     extreme modes (``result.results.eigenvectors``, rank 0)."""
+    return _run_one(particles, kernel, h_over_dr, comm, petsc_options, theory, name, quiet, eigenvectors, solve)[0]
+
+
+def run_series(snapshots, kernel: str = "wendland-c2", h_over_dr: float = 2.0, *, comm=None,
+               petsc_options: dict | None = None, theory: str = "auto", name: str = "python", quiet: bool = True,
+               warm: bool = True, **solve) -> list[Result]:
+    """``run`` of each particle set of ``snapshots`` (an iterable of ``ParticleSpec``, in time
+    order: a simulation's outputs as they come), with the same arguments; with ``warm`` each
+    snapshot's solves start from the previous ones' eigenvectors (``Result.warm_started``: 0, 1 or
+    2), mapped by identity (``from_arrays(identity=...)``, a file's ``gid``/``Idp``), else by
+    position: the ``series`` command's runs (docs/series.md), every value still certified on the
+    snapshot's own matrix.  Collective on ``comm``."""
+    results, carried = [], None
+    for k, particles in enumerate(snapshots):
+        result, r = _run_one(particles, kernel, h_over_dr, comm, petsc_options, theory, f"{name}-{k}", quiet, False,
+                             solve, warm=carried, carry=warm)
+        carried = r.carried if warm else None
+        r.carried = None  # held here, not in the result handed back
+        results.append(result)
+    return results
+
+
+def _run_one(particles, kernel, h_over_dr, comm, petsc_options, theory, name, quiet, eigenvectors, solve,
+             warm=None, carry=False) -> tuple[Result, Results]:
     _petsc()
     from mpi4py import MPI
 
@@ -106,15 +133,16 @@ def run(particles: ParticleSpec, kernel: str = "wendland-c2", h_over_dr: float =
         case = replace(case, output=replace(case.output, eigenvectors=True))
     comm = MPI.COMM_SELF if comm is None else comm
     options = {str(k).lstrip("-"): str(v) for k, v in (petsc_options or {}).items()}
-    r = run_case(case, comm, options, quiet=quiet, progress_seconds=None)
+    r = run_case(case, comm, options, quiet=quiet, progress_seconds=None, warm=warm, carry=carry)
     return Result(
         condition_number=r.condition_number, condition_number_error_estimate=r.condition_number_error_estimate,
         lambda_min=Eigenvalue.of(r.solves.get("lambda_min"), r.lambda_min),
         lambda_max=Eigenvalue.of(r.solves.get("lambda_max"), r.lambda_max),
         n_particles=r.n_particles, eigenvalues=r.eigenvalues, preconditioned=dict(r.preconditioned),
         theory=r.theory, timings=dict(r.timings), results=r, condition_number_2=r.condition_number_2,
-        values_from=r.values_from,
-    )
+        values_from=r.values_from, warm_started=int(r.warm_started), kappa_lower_bound=float(r.kappa_lower_bound),
+        n_detached=int(r.n_detached),
+    ), r
 
 
-__all__ = ["Eigenvalue", "Result", "make_case", "run"]
+__all__ = ["Eigenvalue", "Result", "make_case", "run", "run_series"]

@@ -14,6 +14,9 @@ from ..particles.arrays import ARRAYS_PATH, raw_from_arrays
 VOLUME_FIELD = "volume"
 #: The field flagging the wall particles given to ``from_arrays`` (1: wall, 0: fluid).
 WALL_FIELD = "is_wall"
+#: The field the arrays' identities go by (``identity=`` of ``from_arrays``; the first of
+#: ``particles.IDENTITY_FIELDS``).
+IDENTITY_FIELD = "gid"
 
 
 @dataclass(frozen=True)
@@ -26,18 +29,22 @@ class ParticleSpec:
 
 
 def from_arrays(positions, spacing: float, *, volumes=None, box=None, walls: str | dict | None = None,
-                wall_positions=None, wall_volumes=None, fields: dict | None = None, **keys) -> ParticleSpec:
+                wall_positions=None, wall_volumes=None, fields: dict | None = None, identity=None,
+                **keys) -> ParticleSpec:
     """Particles at ``positions`` (N × d) with spacing δr (h = (h/δr) δr) and volumes V_b
     (``volumes``: N values, or None for δr^d); ``box`` (side lengths, origin 0) makes the set
     periodic, or with ``walls`` (``"mirror"``, ``"extrapolated"``, ``"unknowns"`` or a dict of
     ``particles.walls``) is the box whose faces are walls; the wall particles of the last two are
     ``wall_positions`` (and ``wall_volumes``).  ``fields`` are per-particle values named by other
-    keys (``surface_criterion``, ``solve.ppe.rhs``); ``keys`` are further ``particles`` keys of a
-    ``kind: file`` case (``free_surface="dirichlet"``, ``axes``, ``outside_box``, ...)."""
+    keys (``surface_criterion``, ``solve.ppe.rhs``); ``identity`` (N distinct integers, as PySPH's
+    ``gid``) names each particle across the snapshots of ``run_series``; ``keys`` are further
+    ``particles`` keys of a ``kind: file`` case (``free_surface="dirichlet"``, ``axes``, ...)."""
     x = np.asarray(positions, dtype=float)
     x = x[:, None] if x.ndim == 1 else x
     n, dim = len(x), x.shape[1] if x.ndim == 2 else 0
     named = {k: np.asarray(v) for k, v in (fields or {}).items()}
+    if identity is not None:
+        named[IDENTITY_FIELD] = np.asarray(identity)
     section = {"kind": "file", "path": ARRAYS_PATH, "dim": dim, "spacing": spacing, **keys}
     if volumes is not None:
         named[VOLUME_FIELD] = np.broadcast_to(np.asarray(volumes, dtype=float), (n,))
