@@ -43,22 +43,15 @@ def test_components_match_scipy_when_they_cross_the_ranks(comm, seed):
     np.testing.assert_array_equal(labels, _labels_by_smallest_row(expected)[start:end])
 
 
-def test_a_nearly_detached_particle_is_named_with_the_bounds_of_its_diagonal(tmp_path, comm, capsys, write_case):
-    """A 10 × 10 free-surface set and one particle held by a single pair just inside the support:
-    the run names it, and λ_min ≤ D_a/(1 − 1/N), κ ≥ max D (1 − 1/N)/D_a hold against a dense
-    eigensolve of the same set (the test's own −L)."""
-    import re
-
+def _run_ten_by_ten_and(extra, tmp_path, comm, capsys, write_case):
+    """(the positions, what the run printed) of a 10 × 10 free-surface set (δr = 1) and the particles
+    ``extra``, read from a CSV file, with the full spectrum asked."""
     from sph_slepc.config import check_particles, load_case
-    from sph_slepc.kernels import make_kernel
-    from sph_slepc.operator.reference import dense_minus_laplacian
     from sph_slepc.pipeline import run_case
 
-    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
     cells = np.stack(np.meshgrid(np.arange(10), np.arange(10), indexing="ij"), -1).reshape(-1, 2) + 0.5
-    stray = np.array([[0.5 - (kernel.support_radius - 0.02), 0.5]])  # only (0.5, 0.5) within its support
-    x = np.concatenate([cells, stray])
-    path = tmp_path / "stray.csv"
+    x = np.concatenate([cells, extra])
+    path = tmp_path / "set.csv"
     np.savetxt(path, x, delimiter=",", header="x,y", comments="")
     case = load_case(write_case({"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
                                  "solve": {"extremes": False, "spectrum": "full"},
@@ -66,7 +59,21 @@ def test_a_nearly_detached_particle_is_named_with_the_bounds_of_its_diagonal(tmp
     check_particles(case)
     capsys.readouterr()
     run_case(case, comm)
-    said = capsys.readouterr().out
+    return x, capsys.readouterr().out
+
+
+def test_a_nearly_detached_particle_is_named_with_the_bounds_of_its_diagonal(tmp_path, comm, capsys, write_case):
+    """A 10 × 10 free-surface set and one particle held by a single pair just inside the support:
+    the run names it, and λ_min ≤ D_a/(1 − 1/N), κ ≥ max D (1 − 1/N)/D_a hold against a dense
+    eigensolve of the same set (the test's own −L)."""
+    import re
+
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.operator.reference import dense_minus_laplacian
+
+    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
+    stray = np.array([[0.5 - (kernel.support_radius - 0.02), 0.5]])  # only (0.5, 0.5) within its support
+    x, said = _run_ten_by_ten_and(stray, tmp_path, comm, capsys, write_case)
     dense = np.linalg.eigvalsh(dense_minus_laplacian(kernel, x, 1.0))
     diagonal = np.diag(dense_minus_laplacian(kernel, x, 1.0))
     assert diagonal.argmin() == len(x) - 1 and diagonal.max() / diagonal.min() > 1e4
@@ -98,24 +105,14 @@ def test_a_nearly_detached_group_is_named_with_the_rayleigh_quotient_of_its_indi
     against the test's own −L and a dense eigensolve, on 1 and 2 ranks."""
     import re
 
-    from sph_slepc.config import load_case
     from sph_slepc.kernels import make_kernel
     from sph_slepc.operator.reference import dense_minus_laplacian
-    from sph_slepc.pipeline import run_case
 
     kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
-    cells = np.stack(np.meshgrid(np.arange(10), np.arange(10), indexing="ij"), -1).reshape(-1, 2) + 0.5
     edge = 0.5 - (kernel.support_radius - 0.02)  # only (0.5, 0.5) within its support
     droplet = np.array([[edge, 0.5], [edge - 1.0, 0.5], [edge - 1.0, -0.5]])
-    x = np.concatenate([cells, droplet])
-    path = tmp_path / "droplet.csv"
-    np.savetxt(path, x, delimiter=",", header="x,y", comments="")
-    case = load_case(write_case({"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0},
-                                 "solve": {"extremes": False, "spectrum": "full"},
-                                 "output": {"file": str(tmp_path / "r.h5"), "plots": False}}))
-    capsys.readouterr()
-    run_case(case, comm)
-    said = capsys.readouterr().out
+    x, said = _run_ten_by_ten_and(droplet, tmp_path, comm, capsys, write_case)
+    cells = x[:100]
     a = dense_minus_laplacian(kernel, x, 1.0)
     dense = np.linalg.eigvalsh(a)
     indicator = np.zeros(len(x))
