@@ -87,15 +87,16 @@ class LocalRows:
     def strong_part(self, threshold: float) -> "LocalRows":
         """The rows with only the diagonal and the entries with |S_ab| ≥ ``threshold`` (a copy):
         the graph of the strong links, whose components inside a component of the whole graph
-        are the groups that hang on by weak links only (``pipeline._nearly_detached``)."""
+        are the groups that hang on by weak links only (``pipeline._nearly_detached``).  Its
+        transient is about 9 bytes an entry (a mask, a count) beside the 12 of the copy kept."""
         def keep(indptr, indices, data, own_diagonal):
             mask = np.abs(data) >= threshold
             if own_diagonal:
                 row = np.repeat(np.arange(self.n_rows, dtype=indices.dtype), np.diff(indptr))
                 mask |= indices == row
-            kept_before = np.r_[0, np.cumsum(mask)]  # entries kept before each entry
-            where = np.flatnonzero(mask)
-            return kept_before[indptr].astype(INDEX_DTYPE), indices[where], data[where]
+            kept_before = np.zeros(len(mask) + 1, dtype=np.int64 if len(mask) >= 2**31 else INDEX_DTYPE)
+            np.cumsum(mask, out=kept_before[1:])  # entries kept before each entry
+            return kept_before[indptr].astype(INDEX_DTYPE), indices[mask], data[mask]
 
         diag = keep(self.diag_indptr, self.diag_indices, self.diag_data, True)
         off = keep(self.off_indptr, self.off_indices, self.off_data, False)

@@ -9,7 +9,9 @@ uniform set, ``|B_R| / V``, plus the diagonal) and ``n = N / ranks``:
 * the k-d tree of the rank's particles and halo, about ``TREE_BYTES`` a particle;
 * for the Davidson methods (gd-*, davidson-*), P_ρ, the matrix their multigrid is built from
   (``12 z_ρ n``, z_ρ the pairs within ρ), held until λ_min is found;
-* the largest of the transients that come after it: the eigensolver's basis (``2 ncv`` vectors
+* the largest of the transients that come after it: on a set that is not a lattice the copy of
+  the strong links the nearly detached check makes (``21 z n``: 12 kept, a mask and a count);
+  the eigensolver's basis (``2 ncv`` vectors
   of ``8 n``; about ``4 ncv`` for SLEPc's GD, with the products and work vectors, ``3 ncv`` for
   the project's Davidson), the multigrid hierarchy of those methods (``AMG_FACTOR[method]`` ×
   P_ρ; BoomerAMG's includes hypre's own copy of it), the dense spectrum on rank 0 (``16 N²``).
@@ -24,7 +26,7 @@ import os
 from dataclasses import dataclass, field
 
 from ..operator.laplacian import expected_pairs
-from .methods import lambda_min_ncv
+from .methods import is_symmetric, lambda_min_ncv
 from .methods import preconditioner_radius
 
 BASE = 130e6
@@ -110,6 +112,8 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     halo = min(N, n + halo_layers * N / side)
     tree = TREE_BYTES * halo
     transients = [16.0 * n]  # components: labels only
+    if not p.is_lattice and is_symmetric(p):  # and the strong links' copy (the nearly detached check)
+        transients.append(21.0 * z * n)
     plan = Plan(N, ranks, z, matrix_per_rank=matrix, support_over_spacing=kernel.support_radius / p.spacing)
     # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
     radius = preconditioner_radius(case, methods["lambda_min"], kernel, petsc_options)
@@ -117,7 +121,9 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     # the same pass writes P_ρ's rows: measured 18-20 % more time for a share of 0.3-0.4
     plan.stages.append(("assembly", "bounded blocks into split AIJ arrays" + (", with P_ρ" if pc_share else ""),
                         z * n / ASSEMBLY_RATE * (1.0 + 0.5 * pc_share)))
-    plan.stages.append(("components", "neighbour graph, one scatter", z * n / (10 * ASSEMBLY_RATE)))
+    detached = not p.is_lattice and is_symmetric(p)
+    plan.stages.append(("components", "neighbour graph, one scatter" + (", and its strong links'" if detached else ""),
+                        z * n / (10 * ASSEMBLY_RATE) * (2.0 if detached else 1.0)))
     matvec = z * n / MATVEC_RATE
     if case.solve.extremes:
         kappa = _kappa(case, kernel)
