@@ -147,3 +147,42 @@ def test_strong_part_keeps_the_diagonal_and_the_entries_above_the_threshold(comm
     expected = np.where(np.abs(dense[start:end]) >= 1.0, dense[start:end], 0.0)
     expected[np.arange(end - start), np.arange(start, end)] = dense[np.arange(start, end), np.arange(start, end)]
     np.testing.assert_array_equal(kept, expected)
+
+
+def test_a_droplet_across_a_periodic_boundary_is_placed_by_minimum_images(tmp_path, comm, capsys, write_case):
+    """A 10 × 10 block in a periodic 30 × 30 box and a droplet of three particles in a row across
+    x = 0 (one held by a single pair to the block): its centre is the minimum-image mean, x = 0.52,
+    not the plain mean of the stored coordinates (10.5), and the bound is its indicator's quotient."""
+    import re
+
+    from sph_slepc.config import load_case
+    from sph_slepc.kernels import make_kernel
+    from sph_slepc.operator.reference import dense_minus_laplacian
+    from sph_slepc.pipeline import run_case
+
+    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
+    side = 30.0
+    cells = np.stack(np.meshgrid(np.arange(10), np.arange(10), indexing="ij"), -1).reshape(-1, 2) + [5.5, 0.5]
+    link = 5.5 - (kernel.support_radius - 0.02)  # only (5.5, 0.5) within its support
+    droplet = np.array([[link, 0.5], [link - 1.0, 0.5], [link - 2.0 + side, 0.5]])
+    x = np.concatenate([cells, droplet])
+    path = tmp_path / "periodic.csv"
+    np.savetxt(path, x, delimiter=",", header="x,y", comments="")
+    case = load_case(write_case({"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0,
+                                               "box": [side, side]},
+                                 "solve": {"extremes": False, "spectrum": "full"},
+                                 "output": {"file": str(tmp_path / "r.h5"), "plots": False}}))
+    capsys.readouterr()
+    run_case(case, comm)
+    said = capsys.readouterr().out
+    a = dense_minus_laplacian(kernel, x, 1.0, box=np.array([side, side]))
+    indicator = np.zeros(len(x))
+    indicator[len(cells):] = 1.0
+    indicator -= indicator.mean()
+    quotient = indicator @ a @ indicator / (indicator @ indicator)
+    if comm.rank != 0:
+        return
+    line = next(s for s in said.splitlines() if "nearly detached" in s)
+    assert "a group of 3 particles" in line and f"around ({link - 1.0:.6g}, 0.5), all within 1 δr" in line
+    bound = float(re.search(r"λ_min ≤ (\S+) and", line).group(1))
+    assert bound == pytest.approx(quotient, rel=1e-2)

@@ -329,8 +329,15 @@ def _nearly_detached(run: _Run) -> None:
                 f"largest, so {kappa} from its row alone (a splash or a stray particle: remove it, or put p = 0 "
                 "on it with free_surface: dirichlet)")
         return
-    centre = comm.allreduce(positions.sum(axis=0), op=MPI.SUM) / count
-    extent = comm.allreduce(float(np.linalg.norm(positions - centre, axis=1).max()) if len(positions) else 0.0,
+    # the centre and extent as minimum images about the group's first particle (a periodic box)
+    origin = run.particles.positions([first])[0]
+    offsets = positions - origin
+    box = run.particles.box
+    if box is not None:
+        offsets -= box * np.round(offsets / box)
+    shift = comm.allreduce(offsets.sum(axis=0), op=MPI.SUM) / count
+    centre = origin + shift if box is None else np.mod(origin + shift, box)
+    extent = comm.allreduce(float(np.linalg.norm(offsets - shift, axis=1).max()) if len(positions) else 0.0,
                             op=MPI.MAX)
     run.say(f"  warning: a group of {count} particles (the first {first}) around "
             f"({', '.join(f'{x:.6g}' for x in centre)}), all within {extent / run.particles.spacing:.3g} δr of it, "
