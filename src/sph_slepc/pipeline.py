@@ -285,62 +285,66 @@ def _nearly_detached(run: _Run) -> None:
     comm, operator = run.comm, run.operator
     d = operator.getDiagonal()
     diagonal = d.getArray().copy()
+    d.destroy()
     rows = run.kept_rows
     top = comm.allreduce(float(diagonal.max()) if len(diagonal) else 0.0, op=MPI.MAX)
     coupled = diagonal > 0.0  # an isolated particle is a component of its own, deflated
     local = ((float(diagonal[coupled].min()), int(rows[coupled][np.argmin(diagonal[coupled])]))
              if coupled.any() else (np.inf, -1))
-    low, a = comm.allreduce(local, op=MPI.MIN)
+    _, a = comm.allreduce(local, op=MPI.MIN)
     if top <= 0.0 or a < 0:
-        d.destroy()
         return
-    groups = [(rows == a, low)]
+    groups = [(rows == a, np.nan)]  # (own rows of G, its strongest link to the rest: groups only)
     if run.weak_groups is not None:
         own = run.strong_labels[rows - run.start]
         groups += [(np.isin(own, members), link) for members, link in run.weak_groups]
     weights = run.kept_weights
     u, product = operator.createVecRight(), operator.createVecLeft()
-    best = (np.inf, 0, None, 0.0)
+    best = (np.inf, 0, None, np.nan)
     for members, link in groups:
         u.setArray(np.where(members, 1.0 if weights is None else weights, 0.0))
         operator.mult(u, product)
-        norm2 = u.dot(u) - sum(z.dot(u) ** 2 for z in run.deflation)
+        norm2 = u.dot(u)
+        projected = norm2 - sum(z.dot(u) ** 2 for z in run.deflation)
         count = comm.allreduce(int(members.sum()), op=MPI.SUM)
-        if count and norm2 > 1e-12 * u.dot(u):
-            bound = u.dot(product) / norm2
-            if bound < best[0]:
-                best = (bound, count, members, link)
-    for v in (u, product, d):
-        v.destroy()
+        if count and projected > 1e-12 * norm2 and u.dot(product) / projected < best[0]:
+            best = (u.dot(product) / projected, count, members, link)
+    u.destroy()
+    product.destroy()
     bound, count, members, link = best
     if not np.isfinite(bound) or bound <= 0.0:
         return
     run.results.kappa_lower_bound = top / bound
-    if top / bound <= DETACHED_KAPPA:
-        return
-    run.results.n_detached = count
+    if top / bound > DETACHED_KAPPA:
+        run.results.n_detached = count
+        _say_detached(run, rows[members], count, bound, top, link, diagonal[members].sum())
+
+
+def _say_detached(run: _Run, members: np.ndarray, count: int, bound: float, top: float, link: float,
+                  diagonal: float) -> None:
+    """The warning of ``_nearly_detached`` for the particle or group ``members`` (this rank's, global
+    indices; ``count`` in all): where it is, and its bounds; a group's centre and extent as minimum
+    images about its first particle (a periodic box)."""
+    comm, particles = run.comm, run.particles
     kappa = f"λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g}"
-    positions = run.particles.positions(rows[members])
-    first = comm.allreduce(int(rows[members].min()) if members.any() else np.iinfo(np.int64).max, op=MPI.MIN)
+    first = comm.allreduce(int(members.min()) if len(members) else np.iinfo(np.int64).max, op=MPI.MIN)
+    origin = particles.positions([first])[0]
     if count == 1:
-        where = ", ".join(f"{x:.6g}" for x in run.particles.positions([first])[0])
-        share = comm.allreduce(float(diagonal[members].sum()), op=MPI.SUM) / top
-        run.say(f"  warning: particle {first} (at {where}) is nearly detached: its diagonal is {share:.1e} of the "
-                f"largest, so {kappa} from its row alone (a splash or a stray particle: remove it, or put p = 0 "
-                "on it with free_surface: dirichlet)")
+        share = comm.allreduce(float(diagonal), op=MPI.SUM) / top
+        run.say(f"  warning: particle {first} (at {', '.join(f'{x:.6g}' for x in origin)}) is nearly detached: "
+                f"its diagonal is {share:.1e} of the largest, so {kappa} from its row alone (a splash or a stray "
+                "particle: remove it, or put p = 0 on it with free_surface: dirichlet)")
         return
-    # the centre and extent as minimum images about the group's first particle (a periodic box)
-    origin = run.particles.positions([first])[0]
-    offsets = positions - origin
-    box = run.particles.box
+    offsets = particles.positions(members) - origin
+    box = particles.box
     if box is not None:
         offsets -= box * np.round(offsets / box)
     shift = comm.allreduce(offsets.sum(axis=0), op=MPI.SUM) / count
     centre = origin + shift if box is None else np.mod(origin + shift, box)
-    extent = comm.allreduce(float(np.linalg.norm(offsets - shift, axis=1).max()) if len(positions) else 0.0,
+    extent = comm.allreduce(float(np.linalg.norm(offsets - shift, axis=1).max()) if len(offsets) else 0.0,
                             op=MPI.MAX)
     run.say(f"  warning: a group of {count} particles (the first {first}) around "
-            f"({', '.join(f'{x:.6g}' for x in centre)}), all within {extent / run.particles.spacing:.3g} δr of it, "
+            f"({', '.join(f'{x:.6g}' for x in centre)}), all within {extent / particles.spacing:.3g} δr of it, "
             f"is nearly detached: its strongest link to the rest is {link / top:.1e} of the largest row sum, so "
             f"{kappa} from these particles alone (a splash or a droplet: remove them, or put p = 0 on them "
             "with free_surface: dirichlet)")

@@ -29,7 +29,8 @@ COLUMNS = ("time", "index", "n_particles", "condition_number", "condition_number
 LATER_COLUMNS = {"kappa_lower_bound": np.nan, "n_detached": 0}
 #: Columns of non-symmetric operators only (κ₂ = σ_max/σ_min).
 NONSYMMETRIC_COLUMNS = ("condition_number_2", "condition_number_2_error_estimate")
-_INTEGER = {"index": np.int64, "n_particles": np.int64, "n_surface": np.int64, "warm_started": np.int8, "n_detached": np.int64}
+_INTEGER = {"index": np.int64, "n_particles": np.int64, "n_surface": np.int64, "warm_started": np.int8,
+            "n_detached": np.int64}
 #: A relative error below this is drawn without error bars (they would be thinner than the line).
 VISIBLE_ERROR = 1e-3
 

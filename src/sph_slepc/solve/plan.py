@@ -112,7 +112,8 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     halo = min(N, n + halo_layers * N / side)
     tree = TREE_BYTES * halo
     transients = [16.0 * n]  # components: labels only
-    if not p.is_lattice and is_symmetric(p):  # and the strong links' copy (the nearly detached check)
+    detached = not p.is_lattice and is_symmetric(p)  # the nearly detached check copies the strong links
+    if detached:
         transients.append(21.0 * z * n)
     plan = Plan(N, ranks, z, matrix_per_rank=matrix, support_over_spacing=kernel.support_radius / p.spacing)
     # P_ρ, the multigrid's matrix, as a share of the matrix (0 when it is not built)
@@ -121,7 +122,6 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     # the same pass writes P_ρ's rows: measured 18-20 % more time for a share of 0.3-0.4
     plan.stages.append(("assembly", "bounded blocks into split AIJ arrays" + (", with P_ρ" if pc_share else ""),
                         z * n / ASSEMBLY_RATE * (1.0 + 0.5 * pc_share)))
-    detached = not p.is_lattice and is_symmetric(p)
     plan.stages.append(("components", "neighbour graph, one scatter" + (", and its strong links'" if detached else ""),
                         z * n / (10 * ASSEMBLY_RATE) * (2.0 if detached else 1.0)))
     matvec = z * n / MATVEC_RATE
