@@ -8,8 +8,10 @@
 Two smoothly moving 2-D series, each snapshot written as a PySPH HDF5 file (its particles in a
 shuffled order, as a run's output need not keep them in any) and read back through
 ``kind: file``: ``taylor-green`` (``TaylorGreenParticles`` at t = 0.5 + k Δt L/U, with ``gid``:
-mapped by identity) and ``disordered`` (a lattice jittered by 0.25 δr advected by the same flow
-for k Δt, without ``gid``: mapped by position, each particle to its nearest previous one).
+mapped by identity; a lattice carried by the flow, whose symmetry leaves a plateau of degenerate
+values at the top), ``disordered`` (a lattice jittered by 0.25 δr advected by the same flow
+for k Δt, without ``gid``: mapped by position, each particle to its nearest previous one) and
+``disordered-identity`` (the same with ``gid``, as an SPH code writes it: mapped by identity).
 ``--cases`` adds series cases (``cases/series/*.yaml``: a real run's snapshots, in the series
 command's order, the first ``--snapshots`` of them), each snapshot run as that case with
 ``solve.tol`` set to each ``--tol``.
@@ -67,7 +69,7 @@ def write_series(folder: str, kind: str, n: int, snapshots: int, dt: float) -> l
         else:
             steps = max(1, int(round(1000 * k * dt)))
             x = wrap_into_box(rk4(start, k * dt, steps) * n if k else start * n, np.full(2, float(n)))
-            fields = {}
+            fields = {"gid": np.arange(n * n)} if kind == "disordered-identity" else {}
         order = np.random.default_rng(k).permutation(len(x))
         path = os.path.join(folder, f"{kind}-{n}-{k}.hdf5")
         write_pysph_hdf5(path, {"fluid": pysph_properties(x[order], {f: v[order] for f, v in fields.items()})})
@@ -276,7 +278,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", default="150", help="lattice sides, comma-separated (N = n²)")
     parser.add_argument("--tol", default="1e-8,1e-6")
-    parser.add_argument("--series", default="taylor-green,disordered", help="'none' for only --cases")
+    parser.add_argument("--series", default="taylor-green,disordered,disordered-identity", help="'none' for only --cases")
     parser.add_argument("--cases", default="", help="series case files, comma-separated (a real run's snapshots)")
     parser.add_argument("--start-residuals", action="store_true",
                         help="also the starts' Rayleigh–Ritz residuals on each snapshot's matrix (untimed runs)")

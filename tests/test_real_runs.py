@@ -20,7 +20,10 @@ from sph_slepc.particles.readers import read_legacy_polydata, read_raw, read_vtp
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SERIES = os.path.join(ROOT, "cases", "data", "series")
 SERIES_CASES = os.path.join(ROOT, "cases", "series")
-RUNS = ("taylor-green-sisph-2d-n101", "taylor-green-wcsph-2d-n101", "cavity-tvf-2d-n39", "dam-break-sisph-2d")
+RUNS = ("taylor-green-sisph-2d-n101", "taylor-green-sisph-2d-n101-steps", "taylor-green-wcsph-2d-n101",
+        "cavity-tvf-2d-n39", "dam-break-sisph-2d")
+#: runs kept at consecutive steps (an output every step, from a later time on, without p)
+STEPS = ("taylor-green-sisph-2d-n101-steps",)
 WALL_ARRAY = {"cavity-tvf-2d-n39": "solid", "dam-break-sisph-2d": "boundary"}
 FLUID_PROPS = {"x", "y", "m", "rho", "h", "gid", "p"}
 WALL_PROPS = {"x", "y", "m", "rho", "h", "gid"}
@@ -34,7 +37,7 @@ def _files(run: str) -> list:
 def test_every_run_is_committed_within_the_budget():
     assert all(len(_files(run)) >= 3 for run in RUNS)
     size = sum(os.path.getsize(f) for f in glob.glob(os.path.join(SERIES, "**", "*"), recursive=True) if os.path.isfile(f))
-    assert size <= 6 * 2**20, size
+    assert size <= 6.5 * 2**20, size
 
 
 @pytest.mark.parametrize("run", RUNS)
@@ -49,7 +52,7 @@ def test_snapshots_read_as_pysph_output_with_provenance(run):
             t, count = float(f["solver_data"].attrs["t"]), int(f["solver_data"].attrs["count"])
             assert set(f["solver_data"].attrs) >= {"t", "dt", "count"}
             fluid = f["particles/fluid/arrays"]
-            assert set(fluid) == FLUID_PROPS
+            assert set(fluid) == (FLUID_PROPS - {"p"} if run in STEPS else FLUID_PROPS)
             for prop in fluid.values():  # PySPH's own dataset attributes, float64 kept
                 assert prop.attrs["stored"] and prop.compression == "gzip" and prop.shuffle
                 assert prop.dtype == (np.uint32 if prop.name.endswith("gid") else np.float64)
@@ -69,8 +72,26 @@ def test_snapshots_read_as_pysph_output_with_provenance(run):
         np.testing.assert_allclose(h, params["hdx"] * params["dx"], rtol=1e-12)  # one h, the scheme's
         times.append(t)
         counts.append(count)
-    assert times[0] == 0.0 and np.all(np.diff(times) > 0) and np.all(np.diff(counts) > 0)
+    if run in STEPS:  # consecutive steps of the run, its last one at tf
+        assert np.all(np.diff(counts) == 1)
+        np.testing.assert_allclose(np.diff(times), record["parameters"]["dt"], rtol=1e-9)
+    else:
+        assert times[0] == 0.0
+    assert np.all(np.diff(times) > 0) and np.all(np.diff(counts) > 0)
     assert times[-1] == pytest.approx(record["parameters"]["tf"], abs=0.5 * record["parameters"]["dt"])
+
+
+def test_the_step_series_is_the_same_run_as_the_coarse_one():
+    """The SISPH run kept at every step to t = 0.1 and the one kept every 0.1 to t = 0.5 are one
+    run (the same command but for tf and the output frequency): their step 82 holds the same
+    particles, positions to a unit in the last place."""
+    step = os.path.join("particles", "fluid", "arrays")
+    with h5py.File(os.path.join(SERIES, "taylor-green-sisph-2d-n101", "taylor_green_00082.hdf5"), "r") as coarse, \
+            h5py.File(os.path.join(SERIES, "taylor-green-sisph-2d-n101-steps", "taylor_green_00082.hdf5"), "r") as fine:
+        for prop in ("m", "rho", "h", "gid"):
+            np.testing.assert_array_equal(coarse[f"{step}/{prop}"][()], fine[f"{step}/{prop}"][()])
+        for axis in ("x", "y"):
+            np.testing.assert_allclose(coarse[f"{step}/{axis}"][()], fine[f"{step}/{axis}"][()], rtol=0, atol=4e-16)
 
 
 def _sample(sub: str) -> tuple[list, dict]:

@@ -49,6 +49,9 @@ WALL_PROPS = ("x", "y", "m", "rho", "h", "gid")
 # dt = min(CFL, 0.125 h²/ν) (SISPH: the viscous 0.125 h²/ν = 1.2254e-3; WCSPH: 0.25 h/(c0 + U) =
 # 2.2502e-4).
 TG_DT_SISPH = 0.05 / 41
+# The step series: the run to step 82 (t = 0.1), its outputs at steps 79 to 82 kept.
+TG_STEPS_TF = 82 * TG_DT_SISPH
+TG_STEPS_KEPT = (79, 82)
 TG_DT_WCSPH = 0.05 / 223
 # The cavity (pysph.examples.cavity, TVF): dt = 0.25 h/(c0 + U) = 1/1716 at nx = 39, its own; to
 # the example's own tf = 10 L/U (17 160 steps), an output every 1716 steps (t = 1, 2, ...).
@@ -72,6 +75,25 @@ RUNS = {
             "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
             "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
             "dt": TG_DT_SISPH, "tf": 0.5, "pfreq": 41, "periodic": [[0.0, 1.0], [0.0, 1.0]],
+        },
+    },
+    # The same run's first 0.1 L/U with an output at every step: consecutive snapshots of a real
+    # ISPH run, the warm starts' smoothly moving series (four of them, without p: the budget of a
+    # few MB).
+    "taylor-green-sisph-2d-n101-steps": {
+        "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
+        "args": ["--scheme", "sisph", "--nx", "101", "--re", "100", "--tf", repr(TG_STEPS_TF),
+                 "--timestep", repr(TG_DT_SISPH), "--pfreq", "1"],
+        "output": "taylor_green",
+        "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
+        "arrays": {"fluid": FLUID_PROPS[:-1]},
+        "parameters": {
+            "example": "pysph.examples.taylor_green (TaylorGreen)", "scheme": "sisph",
+            "scheme_options": "SISPHScheme(alpha=0, has_ghosts=True, pref=p0, rho_cutoff=0.2, "
+                              "internal_flow=True, gtvf=True)",
+            "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
+            "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
+            "dt": TG_DT_SISPH, "tf": TG_STEPS_TF, "pfreq": 1, "periodic": [[0.0, 1.0], [0.0, 1.0]],
         },
     },
     "taylor-green-wcsph-2d-n101": {
