@@ -225,6 +225,10 @@ def test_a_full_spectrum_alone_gives_the_extremes(write_case, comm):
     assert res.solves == {}
     assert res.lambda_min == pytest.approx(dense[1], rel=1e-10)
     assert res.condition_number == pytest.approx(dense[-1] / dense[1], rel=1e-10)
+    # LAPACK's bound on every eigenvalue, 256 ε ‖A‖₂, relative to each end (docs/solvers.md §2)
+    bound = 256 * np.finfo(float).eps * dense[-1]
+    assert res.condition_number_error_estimate == pytest.approx(bound / dense[1] + bound / dense[-1], rel=1e-8)
+    assert abs(res.condition_number / (dense[-1] / dense[1]) - 1) <= res.condition_number_error_estimate
 
 
 @pytest.mark.parametrize("particles", [{}, {"periodic": False, "jitter": 0.3, "seed": 8}])

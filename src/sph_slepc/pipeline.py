@@ -59,6 +59,7 @@ from .solve.warm import (
     residual_weighted,
     start_vectors,
 )
+from .theory.error_bounds import dense_error_bound
 
 
 #: A user's matrix is taken as symmetric when ‖A − Aᵀ‖_F ≤ this × ‖A‖_F.
@@ -686,6 +687,9 @@ def _spectrum(run: _Run) -> None:
     results.lambda_min = float(results.eigenvalues[len(run.deflation)])
     results.lambda_max = float(results.eigenvalues[-1])
     results.condition_number = results.lambda_max / results.lambda_min
+    if run.symmetric:  # LAPACK's bound on every eigenvalue, relative to each end (a general matrix has none)
+        bound = dense_error_bound(results.eigenvalues)
+        results.condition_number_error_estimate = bound / abs(results.lambda_min) + bound / abs(results.lambda_max)
 
 
 def _density(run: _Run) -> None:
@@ -773,7 +777,10 @@ def _said_spectrum(run: _Run) -> str:
     r = run.results
     line = f"  full spectrum: {len(r.eigenvalues)} eigenvalues by LAPACK in {run.timings['spectrum']:.3f} s"
     if not run.case.solve.extremes:
-        line += f"\n  condition_number = {r.condition_number:.15g} (from the full spectrum)"
+        line += f"\n  condition_number = {r.condition_number:.15g} (from the full spectrum"
+        if np.isfinite(r.condition_number_error_estimate):
+            line += f"; relative error estimate {r.condition_number_error_estimate:.1e}, LAPACK's 256 ε ‖A‖"
+        line += ")"
     return line
 
 

@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from petsc4py import PETSc
 
-from ...theory.error_bounds import cluster_temple_estimate, kato_temple_estimate, residual_scale_for
+from ...theory.error_bounds import cluster_temple_estimate, dense_error_bound, kato_temple_estimate, residual_scale_for
 from ..memory import release_freed_memory
 from ..methods import DAVIDSON, OWN_DAVIDSON, SLEPC_COUNTERPART, SLEPC_OPTIONS
 from ..progress import Progress
@@ -259,7 +259,7 @@ def _dense_extremes(mat, null_space, tol, vectors):
         values, modes = None, None
     values = comm.bcast(values, root=0)
     modes = comm.bcast(modes if vectors else None, root=0)
-    floor = 256.0 * np.finfo(float).eps * max(abs(values[-1]), np.finfo(float).tiny)
+    floor = dense_error_bound(values)
     out, vecs = {}, {}
     start, end = mat.getOwnershipRange()
     for name, index in (("lambda_min", 0), ("lambda_max", len(values) - 1)):
