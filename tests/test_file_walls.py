@@ -294,6 +294,32 @@ def test_extrapolated_walls_with_their_own_volumes(comm, write_case, tmp_path):
     assert (r.n_wall_particles, r.n_wall_particles_used) == (len(walls) + 2, coupled(x, walls))
 
 
+def test_a_nearly_detached_particle_with_extrapolated_walls(comm, write_case, tmp_path, capsys):
+    """An 8 × 8 fluid in a tank of extrapolated walls and one particle above its free top held by a
+    single pair just inside the support: the run names it, and κ₂ ≥ max |D_b| / (‖A v‖/‖v‖), v its
+    indicator less the null vector, holds against the SVD of the dense Shepard substitution."""
+    n, sides = 8, ("x-", "x+", "y-")
+    x, fields = fluid_set(n)
+    stray = np.array([[3.5, n - 0.5 + R - 0.02]])  # only (3.5, 7.5) within its support
+    x = np.vstack([x, stray])
+    walls = box_sites(n, LAYERS, sides)
+    path = tmp_path / "stray.hdf5"
+    write_arrays(path, {"fluid": (x, {k: np.r_[v, 1.0] for k, v in fields.items()}),
+                        "solid": (walls, wall_fields(walls))})
+    case = case_of(write_case, file_particles(path, n, {"model": "extrapolated", "array": "solid"}, box=False),
+                   solve={"tol": 1e-6, "spectrum": "none"})
+    capsys.readouterr()
+    r = run_case(case, comm)
+    said = capsys.readouterr().out
+    sv = np.linalg.svd(dense_extrapolated(x, np.ones(len(x)), walls, np.ones(len(walls))), compute_uv=False)
+    kappa_2 = sv[0] / sv[-2]  # one null vector, the constant
+    assert kappa_2 > 1e6
+    assert 0.1 * kappa_2 <= r.kappa_lower_bound <= kappa_2 * (1 + 1e-9)
+    assert r.n_detached == 1
+    if comm.rank == 0:
+        assert "is nearly detached" in said and "κ₂ ≥" in said and "3.5, 11.48" in said
+
+
 # -- wall particles as unknowns ---------------------------------------------------------------
 def dense_union(points, V):
     """V^½ (−L) V^-½ over every pair of ``points`` (fluid and wall alike, no image), by loops."""

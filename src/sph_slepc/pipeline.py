@@ -9,6 +9,7 @@ with the methods (``solve/methods.py``): this module only wires them.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -254,7 +255,7 @@ def _components(run: _Run) -> None:
     not a lattice (a snapshot, a splash) also those of its strong links (``DETACHED_LINK``)."""
     release_freed_memory()
     run.n_components, run.labels = connected_components(run.rows, run.comm)
-    if run.symmetric and not run.particles.is_lattice:
+    if not run.particles.is_lattice:  # the fluid's graph: extrapolated walls' rows come after
         d = run.rows.diagonal()
         top = run.comm.allreduce(float(d.max()) if len(d) else 0.0, op=MPI.MAX)
         strong = run.rows.strong_part(DETACHED_LINK * top)
@@ -279,16 +280,18 @@ def _nearly_detached(run: _Run) -> None:
     """The particles whose indicator bounds the spectrum most (docs/solvers.md §7): for a set G of
     the operator's rows, u = V^½ 1_G with the null vectors z removed gives
     λ_min ≤ uᵀAu / (uᵀu − Σ_z (zᵀu)²) (for G = {a}: D_a/(1 − V_a/Σ_c V), or D_a with rows
-    removed), and λ_max ≥ max_b D_b.  G is the particle with the smallest non-zero diagonal, and
-    on a set that is not a lattice each of the ``DETACHED_GROUPS`` groups of the strong links' graph
-    whose quotients on the rows before any removal are the smallest (``components.weakest_groups``);
-    warned when κ's bound passes ``DETACHED_KAPPA``."""
+    removed), and λ_max ≥ max_b D_b; for a non-symmetric operator (extrapolated walls)
+    σ_min ≤ ‖A v‖/‖v‖, v = u − Σ_z (zᵀu) z, and σ_max ≥ max_b |D_b|, so κ₂ ≥ their ratio.  G is the
+    particle with the smallest non-zero diagonal, and on a set that is not a lattice each of the
+    ``DETACHED_GROUPS`` groups of the strong links' graph whose quotients on the rows before any
+    removal are the smallest (``components.weakest_groups``); warned when κ's bound passes
+    ``DETACHED_KAPPA``."""
     comm, operator = run.comm, run.operator
     d = operator.getDiagonal()
     diagonal = d.getArray().copy()
     d.destroy()
     rows = run.kept_rows
-    top = comm.allreduce(float(diagonal.max()) if len(diagonal) else 0.0, op=MPI.MAX)
+    top = comm.allreduce(float(np.abs(diagonal).max()) if len(diagonal) else 0.0, op=MPI.MAX)
     coupled = diagonal > 0.0  # an isolated particle is a component of its own, deflated
     local = ((float(diagonal[coupled].min()), int(rows[coupled][np.argmin(diagonal[coupled])]))
              if coupled.any() else (np.inf, -1))
@@ -300,18 +303,16 @@ def _nearly_detached(run: _Run) -> None:
         own = run.strong_labels[rows - run.start]
         groups += [(np.isin(own, members), link) for members, link in run.weak_groups]
     weights = run.kept_weights
-    u, product = operator.createVecRight(), operator.createVecLeft()
+    u, v, product = operator.createVecRight(), operator.createVecRight(), operator.createVecLeft()
     best = (np.inf, 0, None, np.nan)
     for members, link in groups:
         u.setArray(np.where(members, 1.0 if weights is None else weights, 0.0))
-        operator.mult(u, product)
-        norm2 = u.dot(u)
-        projected = norm2 - sum(z.dot(u) ** 2 for z in run.deflation)
         count = comm.allreduce(int(members.sum()), op=MPI.SUM)
-        if count and projected > 1e-12 * norm2 and u.dot(product) / projected < best[0]:
-            best = (u.dot(product) / projected, count, members, link)
-    u.destroy()
-    product.destroy()
+        quotient = _indicator_quotient(run, u, v, product)
+        if count and quotient < best[0]:
+            best = (quotient, count, members, link)
+    for x in (u, v, product):
+        x.destroy()
     bound, count, members, link = best
     if not np.isfinite(bound) or bound <= 0.0:
         return
@@ -321,13 +322,34 @@ def _nearly_detached(run: _Run) -> None:
         _say_detached(run, rows[members], count, bound, top, link, diagonal[members].sum())
 
 
+def _indicator_quotient(run: _Run, u, v, product) -> float:
+    """For u, the indicator of ``_nearly_detached``: its Rayleigh quotient past the null space (a
+    symmetric operator: a bound on λ_min), or ‖A v‖/‖v‖ with v = u less its null components (else: a
+    bound on σ_min); inf when u is all but null ("v", "product": work vectors)."""
+    operator = run.operator
+    norm2 = u.dot(u)
+    if run.symmetric:
+        operator.mult(u, product)
+        projected = norm2 - sum(z.dot(u) ** 2 for z in run.deflation)
+        return u.dot(product) / projected if projected > 1e-12 * norm2 else math.inf
+    u.copy(v)
+    for z in run.deflation:
+        v.axpy(-z.dot(u), z)
+    projected = v.dot(v)
+    if projected <= 1e-12 * norm2:
+        return math.inf
+    operator.mult(v, product)
+    return product.norm() / math.sqrt(projected)
+
+
 def _say_detached(run: _Run, members: np.ndarray, count: int, bound: float, top: float, link: float,
                   diagonal: float) -> None:
     """The warning of ``_nearly_detached`` for the particle or group ``members`` (this rank's, global
     indices; ``count`` in all): where it is, and its bounds; a group's centre and extent as minimum
     images about its first particle (a periodic box)."""
     comm, particles = run.comm, run.particles
-    kappa = f"λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g}"
+    kappa = (f"λ_min ≤ {bound:.3g} and κ ≥ {top / bound:.3g}" if run.symmetric
+             else f"σ_min ≤ {bound:.3g} and κ₂ ≥ {top / bound:.3g}")
     first = comm.allreduce(int(members.min()) if len(members) else np.iinfo(np.int64).max, op=MPI.MIN)
     origin = particles.positions([first])[0]
     if count == 1:
@@ -965,8 +987,8 @@ STAGES = (
     ("reduction", _reduction,
      lambda r: r.mat is not None and (r.case.surface.dirichlet or r.case.solve.constant_mode == "pin"),
      "no particle pinned or removed"),
-    ("detached", _nearly_detached, lambda r: r.operator is not None and r.labels is not None and r.symmetric,
-     "no symmetric operator assembled"),
+    ("detached", _nearly_detached, lambda r: r.operator is not None and r.labels is not None,
+     "no operator assembled"),
     ("warm_start", _warm_start, lambda r: r.warm is not None and _warm_solves(r),
      "a cold run (no previous snapshot), or no symmetric extremes solved"),
     ("extremes", _extremes, lambda r: r.case.solve.extremes, "solve.extremes is false"),

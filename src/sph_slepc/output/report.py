@@ -90,7 +90,8 @@ def _particle_set(r: dict) -> str:
         rows.append(["unknowns", f"{r.get('n_fluid')} fluid and {r['n_wall']} wall particles"])
     if "kappa_lower_bound" in r:
         detached = int(r.get("n_detached", 0))
-        rows.append(["κ from one indicator (lower bound)", f"{_g(r['kappa_lower_bound'], 4)}" + (
+        which = "κ" if r.get("symmetric", True) else "κ₂"
+        rows.append([f"{which} from one indicator (lower bound)", f"{_g(r['kappa_lower_bound'], 4)}" + (
             f": {detached} nearly detached particle(s) (the run's warning)" if detached else "")])
     case = str(r.get("case", "")).rstrip()
     return ("## The particle set\n\n" + _table(["", ""], rows)

@@ -69,7 +69,7 @@ class Results:
     ghosts: list = field(default_factory=list)  # per rank: ghost entries a product of -L receives (its halo)
     preconditioned: dict = field(default_factory=dict)  # name -> PreconditionedResult.as_dict()
     versions: dict = field(default_factory=dict)
-    kappa_lower_bound: float = float("nan")  # max D over the smallest indicator quotient (pipeline._nearly_detached)
+    kappa_lower_bound: float = float("nan")  # max D over the smallest indicator quotient: κ ≥ (κ₂ ≥, non-symmetric)
     n_detached: int = 0  # the particles of the nearly detached particle or group warned about (0: none)
     warm_started: int = 0  # a series' snapshot: its solves started from 0 (cold), 1 or 2 earlier snapshots (not written)
     carried: object = None  # what a series' next snapshot starts from (solve.warm.Carried; not written)

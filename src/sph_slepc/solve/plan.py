@@ -26,7 +26,7 @@ import os
 from dataclasses import dataclass, field
 
 from ..operator.laplacian import expected_pairs
-from .methods import is_symmetric, lambda_min_ncv
+from .methods import lambda_min_ncv
 from .methods import preconditioner_radius
 
 BASE = 130e6
@@ -112,7 +112,7 @@ def make_plan(case, kernel, ranks: int, methods: dict, petsc_options: dict | Non
     halo = min(N, n + halo_layers * N / side)
     tree = TREE_BYTES * halo
     transients = [16.0 * n]  # components: labels only
-    detached = not p.is_lattice and is_symmetric(p)  # the nearly detached check copies the strong links
+    detached = not p.is_lattice  # the nearly detached check copies the strong links
     if detached:
         transients.append(21.0 * z * n)
     plan = Plan(N, ranks, z, matrix_per_rank=matrix, support_over_spacing=kernel.support_radius / p.spacing)
