@@ -348,6 +348,42 @@ def test_non_convergence_exits_1_with_stop_and_is_recorded_with_skip(tmp_path, c
             assert {x.decode() for x in f["failed/kind"][()]} == {"not converged"}
 
 
+def test_a_snapshot_that_cannot_fit_is_bad_input_with_the_carried_vectors_counted(tmp_path, comm, capsys,
+                                                                                    monkeypatch):
+    """The single run's memory refusal per snapshot, with the previous snapshot's carried vectors
+    beside the plan: a limit that both snapshots' plans fit but not the second's with the first's
+    vectors refuses the second (bad input: recorded with --on-error skip), and a --cold series,
+    which carries nothing, runs both."""
+    pytest.importorskip("petsc4py")
+    from sph_slepc.config import check_particles
+    from sph_slepc.pipeline import run_case
+    from sph_slepc.solve.petsc.limits import plan_of, ranks_on_node
+
+    write_run(tmp_path / "run", [SNAPSHOTS[0], SNAPSHOTS[2]])  # in time: snap_2 (61 particles), then snap_0 (64)
+    case = series_case(tmp_path, "run")
+    first, second = (load_case(case, snapshot=str(tmp_path / "run" / f)) for f in ("snap_2.hdf5", "snap_0.hdf5"))
+    check_particles(first)
+    carried = run_case(first, comm, quiet=True, carry=True).carried
+    assert carried.nbytes >= carried.positions.nbytes + sum(f.nbytes for f in carried.fields.values()) > 0
+    plans = [plan_of(c, comm.size)[0].memory_per_rank for c in (first, second)]
+    assert plans[0] <= plans[1]
+    here = ranks_on_node(comm)[0]
+    monkeypatch.setenv("SPH_SLEPC_MEMORY_LIMIT", repr(here * (plans[1] + 0.5 * carried.nbytes)))
+    out = tmp_path / "skip.h5"
+    assert run_series([case, "--output", str(out), "--quiet", "--on-error", "skip"]) == 0
+    err = capsys.readouterr().err
+    if comm.rank == 0:
+        assert "skipped [2/2] run/snap_0.hdf5: bad input: run/snap_0.hdf5: particles: the run needs about" in err
+        assert "the previous snapshot's vectors" in err
+        with h5py.File(out, "r") as f:
+            assert [x.decode() for x in f["series/source"][()]] == ["run/snap_2.hdf5"]
+            assert [x.decode() for x in f["failed/source"][()]] == ["run/snap_0.hdf5"]
+    assert run_series([case, "--output", str(tmp_path / "cold.h5"), "--quiet", "--cold"]) == 0
+    if comm.rank == 0:
+        with h5py.File(tmp_path / "cold.h5", "r") as f:
+            assert len(f["series/source"]) == 2
+
+
 def test_the_command_line_of_a_series(tmp_path, capsys, comm):
     pytest.importorskip("petsc4py")
     from sph_slepc import cli

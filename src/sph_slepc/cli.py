@@ -236,52 +236,38 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
                 network: dict | None = None) -> bool:
     """Print the plan (``--dry-run``; with ``ranks``, for that many ranks, and the scaling model's
     prediction on ``network``) or refuse, in one line, a run whose estimated memory exceeds what
-    this machine has; True when the run may go on."""
+    this machine has or whose indices PETSc's integers cannot hold (``solve/petsc/limits.py``);
+    True when the run may go on."""
     import numpy as np
-    from mpi4py import MPI
     from petsc4py import PETSc
 
-    from .kernels import make_kernel
-    from .solve.methods import lambda_max_method, lambda_min_method
-    from .solve.plan import make_plan, memory_limit
+    from .solve.petsc.limits import plan_of, ranks_on_node, refusal
+    from .solve.plan import memory_limit
 
     if getattr(case.particles, "is_matrix", False):  # its size is the file's: no plan of the assembly
         if dry_run and comm.rank == 0:
             print(f"plan: a user's matrix of N = {case.particles.n_particles} rows, read as it is: no plan")
         return True
-    kernel = make_kernel(case.kernel.name, case.particles.dim, case.kernel.h_over_dr, case.particles.spacing)
-    methods = {"lambda_min": lambda_min_method(case, kernel)[0], "lambda_max": lambda_max_method(case)[0]}
-    plan = make_plan(case, kernel, ranks or comm.size, methods, petsc_options)
-    node = comm.Split_type(MPI.COMM_TYPE_SHARED)
-    here, node_rank = node.size, node.rank
-    node.Free()
+    plan, kernel, methods = plan_of(case, ranks or comm.size, petsc_options)
+    if not dry_run:
+        problem = refusal(plan, comm)
+        if problem:
+            fail(comm, f"{case.path}: {problem}", 2)
+        return not problem
+    here, _ = ranks_on_node(comm)
     limit = memory_limit()
-    need = plan.memory_per_rank * here
-    too_big = limit is not None and need > limit
-    indices = plan.index_problem(int(np.iinfo(PETSc.IntType).max))
-    if dry_run:
-        if comm.rank == 0:
-            print("\n".join(plan.lines()))
-            if indices:
-                print(f"  PETSc's indices: {indices}")
-            if ranks is not None:
-                _print_model(case, kernel, ranks, methods, petsc_options, network or {}, indices)
-            elif limit is not None:
-                print(f"  this machine: {limit / 2**30:.2f} GiB available for {here} rank(s): "
-                      f"{'does not fit' if too_big else 'fits'}")
-        return True
-    if indices:  # the same on every rank: a hard limit of this PETSc, before the memory
-        fail(comm, f"{case.path}: particles: {indices} (--dry-run shows the plan)", 2)
-        return False
-    refuse = comm.allreduce(bool(too_big and node_rank == 0), op=MPI.LOR)
-    if refuse and comm.rank == 0:
-        print(f"sph_slepc: {case.path}: particles: the run needs about {need / 2**30:.1f} GiB "
-              f"({plan.memory_per_rank / 2**30:.2f} GiB a rank × {here} ranks on this machine, N = "
-              f"{plan.n_particles}) and {limit / 2**30:.1f} GiB is available; use fewer particles or more "
-              f"machines (--dry-run shows the plan)", file=sys.stderr, flush=True)
-    if refuse:
-        comm.Barrier()  # rank 0's line out before any rank returns (see arguments.fail)
-    return not refuse
+    if comm.rank == 0:
+        print("\n".join(plan.lines()))
+        indices = plan.index_problem(int(np.iinfo(PETSc.IntType).max))
+        if indices:
+            print(f"  PETSc's indices: {indices}")
+        if ranks is not None:
+            _print_model(case, kernel, ranks, methods, petsc_options, network or {}, indices)
+        elif limit is not None:
+            too_big = plan.memory_per_rank * here > limit
+            print(f"  this machine: {limit / 2**30:.2f} GiB available for {here} rank(s): "
+                  f"{'does not fit' if too_big else 'fits'}")
+    return True
 
 
 def _print_model(case, kernel, ranks: int, methods: dict, petsc_options: dict, network: dict, indices) -> None:

@@ -47,6 +47,14 @@ class Carried:
     def n_particles(self) -> int:
         return len(self.positions)
 
+    @property
+    def nbytes(self) -> int:
+        """The bytes of its arrays and of the snapshot before's (``earlier``), held on every rank; the
+        carried hierarchy (``preconditioner``, PETSc's) is not counted."""
+        arrays = [self.positions, self.identity, self.box, *self.fields.values()]
+        own = sum(a.nbytes for a in arrays if isinstance(a, np.ndarray))
+        return own + (self.earlier.nbytes if self.earlier is not None else 0)
+
     def as_earlier(self) -> "Carried":
         """This state as the next snapshot's ``earlier``: the same arrays, no hierarchy, no chain."""
         return replace(self, preconditioner=None, earlier=None)

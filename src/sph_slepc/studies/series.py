@@ -236,6 +236,7 @@ def _run_snapshots(args, comm, snaps, sources, todo, series, out, say, after_sna
             case = load_case(args.case, args.output, snapshot=snaps.files[i])
             check_particles(case)
             _check_dimension(case, series, source)
+            _check_memory(case, comm, petsc_options, warm, source)
             results = run_case(case, comm, petsc_options, quiet=not args.verbose or args.quiet,
                                progress_seconds=args.progress, warm=warm, carry=not args.cold)
         except (CaseError, ParticleFileError) as exc:
@@ -278,6 +279,19 @@ def _failed(args, comm, series, out, i, t, source, kind, reason, status, say) ->
         write_series(series, out)
         print(f"{PROGRAM}: skipped [{i + 1}/{series.n_snapshots}] {source}: {kind}: {reason}",
               file=sys.stderr, flush=True)
+
+
+def _check_memory(case, comm, petsc_options: dict, warm, source: str) -> None:
+    """A snapshot that cannot run here (the single run's refusal, ``solve/petsc/limits.py``, with the
+    previous snapshot's carried vectors held beside this one's run) is bad input."""
+    from ..config import CaseError
+    from ..solve.petsc.limits import plan_of, refusal
+
+    if getattr(case.particles, "is_matrix", False):
+        return
+    problem = refusal(plan_of(case, comm.size, petsc_options)[0], comm, warm.nbytes if warm is not None else 0.0)
+    if problem:
+        raise CaseError(f"{source}: {problem}")
 
 
 def _coordinates(case) -> str:
