@@ -58,7 +58,7 @@ def test_taylor_green_integration_is_fourth_order_and_reversible():
     assert p.n_steps == 600
     assert p.integration_error < 1e-9 * p.spacing
     assert TaylorGreenParticles(9, time=0.6, steps=25).integration_error == pytest.approx(
-        errors[0] * 9.0, rel=0.3)  # the step-doubling estimate is the real error
+        errors[0] * 9.0, rel=0.3)  # the step-halving (Richardson) estimate is the real error
     assert "integration error" in p.summary
 
 

@@ -839,7 +839,7 @@ def _announce(run: _Run) -> None:
              else walls.describe() + ("" if walls.closed else ", free surface elsewhere"))
     say(f"{case.name}: N = {particles.n_particles} particles in d = {particles.dim}, {run.kernel.name}, "
         f"h/δr = {case.kernel.h_over_dr:g}, {where}, {comm.size} rank{'s' if comm.size > 1 else ''}")
-    if getattr(particles, "summary", None):
+    if not say.quiet and comm.rank == 0 and getattr(particles, "summary", None):  # only said: it may cost
         say(f"  particles: {particles.summary}")
     warning = getattr(particles, "warning", "") or getattr(getattr(particles, "fluid", None), "warning", "")
     if warning:

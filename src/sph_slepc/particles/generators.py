@@ -17,13 +17,13 @@ the set is bit-identical on 1 or 2 ranks), then served by index range.
     the inviscid one at τ = (1 − e^{−2νk²t})/(2νk²), and that is what is integrated: classical
     RK4 with a fixed step (``steps`` steps; by default 1 000 per unit of τ, at least 100), the
     particles independent of each other.  ``integration_error`` is the largest distance, over
-    every particle, between the positions at ``steps`` and at 2·``steps`` steps, times 16/15
+    every particle, between the positions at ``steps`` and at half as many steps, over 2⁴ − 1
     (Richardson: the error of the positions used; at the default, n = 101, t = 1: 9e-10 δr).
     The global order is the Morton order of the final positions (a rank's index range is a
     compact region); ``source_index[i]`` is the lattice site particle i started from.
 
-    Every rank integrates every trajectory (10 201 particles, τ = 1: about a second, and as
-    much again for ``integration_error``).  A rank
+    Every rank integrates every trajectory (10 201 particles, τ = 1: about a second, and half
+    as much again for ``integration_error``, computed only when a run prints it).  A rank
     cannot find its halo from its own trajectories alone: the flow stretches distances by up
     to e^{2π U t / L} (the largest singular value of ∇u is Uk), so the particles near a rank's
     own at time t may have started anywhere.
@@ -150,12 +150,12 @@ class TaylorGreenParticles(PointSet):
 
     @cached_property
     def integration_error(self) -> float:
-        """Estimated largest position error of the integration (length units): 16/15 of the
-        largest distance between the positions at ``steps`` and 2·``steps`` RK4 steps."""
-        coarse = self._made[2]
-        fine = self._integrate(2 * self.n_steps)
-        d = periodic_difference((coarse - fine) * self.length, self.box)
-        return float(np.sqrt((d * d).sum(1)).max() * 16.0 / 15.0)
+        """Estimated largest position error of the integration (length units), Richardson's for a
+        fourth-order method: the largest distance between the positions at s = ``steps`` and at
+        c = ⌊s/2⌋ RK4 steps over (s/c)⁴ − 1 (a coarse run costs half the positions' own)."""
+        coarse_steps = max(1, self.n_steps // 2)
+        d = periodic_difference((self._made[2] - self._integrate(coarse_steps)) * self.length, self.box)
+        return float(np.sqrt((d * d).sum(1)).max() / ((self.n_steps / coarse_steps) ** 4 - 1.0))
 
     @property
     def summary(self) -> str:
