@@ -19,7 +19,8 @@ Per snapshot and tolerance: the cold run (``run_case(case, comm)``) and the warm
 (``warm=`` the previous snapshot's warm run's ``results.carried``, ``carry=True``), alternating,
 ``--repeats`` times each; the eigen-solve seconds (``results.timings['extremes']``, the slowest
 rank; the warm run's mapping stage ``warm_start`` and its gathering ``carry`` beside it) as
-medians, their ratio warm/cold, the λ_min Davidson or Krylov–Schur iterations and products, how many
+medians, their ratio warm/cold, each solve's seconds cold/warm (``min s``, ``max s``: λ_min, λ_max),
+the λ_min Davidson or Krylov–Schur iterations and products, how many
 earlier snapshots the warm run started from (``from``: 1 the previous one, 2 the previous two, an
 extrapolation in time, ``solve/warm.py``), the age
 of the warm λ_min's multigrid hierarchy (snapshots since it was built, ``solve/petsc/reuse.py``;
@@ -235,6 +236,7 @@ def row_of(kind, N, tol, k, cold, warm, started) -> dict:
 
 
 HEADER = (f"{'series':>12} {'N':>6} {'tol':>5} {'k':>2} {'cold s':>7} {'warm s':>7} {'ratio':>5} {'map s':>5} "
+          f"{'min s c/w':>11} {'max s c/w':>11} "
           f"{'min it c/w':>10} {'from':>4} {'age':>3} {'max it c/w':>10} {'lambda_min (warm)':>18} {'est':>7} {'lambda_max (warm)':>17} "
           f"{'est':>7} {'|c-w|/est':>9}")
 
@@ -242,6 +244,7 @@ HEADER = (f"{'series':>12} {'N':>6} {'tol':>5} {'k':>2} {'cold s':>7} {'warm s':
 def line_of(r: dict) -> str:
     return (f"{r['series']:>12} {r['N']:>6} {r['tol']:>5.0e} {r['snapshot']:>2} {r['cold_s']:>7.3f} {r['warm_s']:>7.3f} "
             f"{r['ratio']:>5.2f} {r['warm_start_s'] + r['carry_s']:>5.3f} "
+            f"{r['cold_min_s']:>5.3f}/{r['warm_min_s']:<5.3f} {r['cold_max_s']:>5.3f}/{r['warm_max_s']:<5.3f} "
             f"{str(r['cold_min_it']) + '/' + str(r['warm_min_it']):>10} {r['warm_from']:>4} {r['warm_pc_age']:>3} "
             f"{str(r['cold_max_it']) + '/' + str(r['warm_max_it']):>10} {r['lambda_min_warm']:>18.12g} "
             f"{r['est_min_warm']:>7.1e} {r['lambda_max_warm']:>17.12g} {r['est_max_warm']:>7.1e} "
