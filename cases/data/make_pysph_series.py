@@ -60,6 +60,20 @@ CAVITY_DT = 0.25 / 39 / 11
 # (h = 1.3·0.03, vref = sqrt(2 g 2)); 1/1300 just below it, so that 0.25 s is 325 steps.
 DAM_DT = 1.0 / 1300
 
+
+def sisph_taylor_green_parameters(tf: float, pfreq: int) -> dict:
+    """The provenance parameters of a SISPH Taylor–Green run of ``RUNS`` to ``tf``, an output every
+    ``pfreq`` steps."""
+    return {
+        "example": "pysph.examples.taylor_green (TaylorGreen)", "scheme": "sisph",
+        "scheme_options": "SISPHScheme(alpha=0, has_ghosts=True, pref=p0, rho_cutoff=0.2, "
+                          "internal_flow=True, gtvf=True)",
+        "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
+        "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
+        "dt": TG_DT_SISPH, "tf": tf, "pfreq": pfreq, "periodic": [[0.0, 1.0], [0.0, 1.0]],
+    }
+
+
 RUNS = {
     "taylor-green-sisph-2d-n101": {
         "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
@@ -68,14 +82,7 @@ RUNS = {
         "output": "taylor_green",
         "keep": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5],  # of its outputs every 0.05: the budget of a few MB
         "arrays": {"fluid": FLUID_PROPS},
-        "parameters": {
-            "example": "pysph.examples.taylor_green (TaylorGreen)", "scheme": "sisph",
-            "scheme_options": "SISPHScheme(alpha=0, has_ghosts=True, pref=p0, rho_cutoff=0.2, "
-                              "internal_flow=True, gtvf=True)",
-            "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
-            "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
-            "dt": TG_DT_SISPH, "tf": 0.5, "pfreq": 41, "periodic": [[0.0, 1.0], [0.0, 1.0]],
-        },
+        "parameters": sisph_taylor_green_parameters(0.5, 41),
     },
     # The same run's first 0.1 L/U with an output at every step: consecutive snapshots of a real
     # ISPH run, the warm starts' smoothly moving series (four of them, without p: the budget of a
@@ -87,14 +94,7 @@ RUNS = {
         "output": "taylor_green",
         "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
         "arrays": {"fluid": FLUID_PROPS[:-1]},
-        "parameters": {
-            "example": "pysph.examples.taylor_green (TaylorGreen)", "scheme": "sisph",
-            "scheme_options": "SISPHScheme(alpha=0, has_ghosts=True, pref=p0, rho_cutoff=0.2, "
-                              "internal_flow=True, gtvf=True)",
-            "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
-            "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
-            "dt": TG_DT_SISPH, "tf": TG_STEPS_TF, "pfreq": 1, "periodic": [[0.0, 1.0], [0.0, 1.0]],
-        },
+        "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1),
     },
     "taylor-green-wcsph-2d-n101": {
         "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
