@@ -20,10 +20,10 @@ from sph_slepc.particles.readers import read_legacy_polydata, read_raw, read_vtp
 ROOT = os.path.join(os.path.dirname(__file__), "..")
 SERIES = os.path.join(ROOT, "cases", "data", "series")
 SERIES_CASES = os.path.join(ROOT, "cases", "series")
-RUNS = ("taylor-green-sisph-2d-n101", "taylor-green-sisph-2d-n101-steps", "taylor-green-wcsph-2d-n101",
-        "cavity-tvf-2d-n39", "dam-break-sisph-2d")
+RUNS = ("taylor-green-sisph-2d-n101", "taylor-green-sisph-2d-n101-steps", "taylor-green-sisph-perturbed-2d-n101-steps",
+        "taylor-green-wcsph-2d-n101", "cavity-tvf-2d-n39", "dam-break-sisph-2d")
 #: runs kept at consecutive steps (an output every step, from a later time on, without p)
-STEPS = ("taylor-green-sisph-2d-n101-steps",)
+STEPS = ("taylor-green-sisph-2d-n101-steps", "taylor-green-sisph-perturbed-2d-n101-steps")
 WALL_ARRAY = {"cavity-tvf-2d-n39": "solid", "dam-break-sisph-2d": "boundary"}
 FLUID_PROPS = {"x", "y", "m", "rho", "h", "gid", "p"}
 WALL_PROPS = {"x", "y", "m", "rho", "h", "gid"}
@@ -37,7 +37,7 @@ def _files(run: str) -> list:
 def test_every_run_is_committed_within_the_budget():
     assert all(len(_files(run)) >= 3 for run in RUNS)
     size = sum(os.path.getsize(f) for f in glob.glob(os.path.join(SERIES, "**", "*"), recursive=True) if os.path.isfile(f))
-    assert size <= 6.5 * 2**20, size
+    assert size <= 7.5 * 2**20, size
 
 
 @pytest.mark.parametrize("run", RUNS)

@@ -61,16 +61,16 @@ CAVITY_DT = 0.25 / 39 / 11
 DAM_DT = 1.0 / 1300
 
 
-def sisph_taylor_green_parameters(tf: float, pfreq: int) -> dict:
+def sisph_taylor_green_parameters(tf: float, pfreq: int, **more) -> dict:
     """The provenance parameters of a SISPH Taylor–Green run of ``RUNS`` to ``tf``, an output every
-    ``pfreq`` steps."""
+    ``pfreq`` steps (and ``more``)."""
     return {
         "example": "pysph.examples.taylor_green (TaylorGreen)", "scheme": "sisph",
         "scheme_options": "SISPHScheme(alpha=0, has_ghosts=True, pref=p0, rho_cutoff=0.2, "
                           "internal_flow=True, gtvf=True)",
         "kernel": "QuinticSpline", "nx": 101, "re": 100.0, "L": 1.0, "U": 1.0, "rho0": 1.0,
         "c0": 10.0, "p0": 100.0, "hdx": 1.0, "dx": 1 / 101, "h": 1 / 101, "nu": 0.01,
-        "dt": TG_DT_SISPH, "tf": tf, "pfreq": pfreq, "periodic": [[0.0, 1.0], [0.0, 1.0]],
+        "dt": TG_DT_SISPH, "tf": tf, "pfreq": pfreq, "periodic": [[0.0, 1.0], [0.0, 1.0]], **more,
     }
 
 
@@ -95,6 +95,17 @@ RUNS = {
         "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
         "arrays": {"fluid": FLUID_PROPS[:-1]},
         "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1),
+    },
+    # The same from a perturbed lattice (the example's --perturb: each coordinate moved by a seeded
+    # uniform [0, 0.1) dx): no symmetry of the flow's is left in the set.
+    "taylor-green-sisph-perturbed-2d-n101-steps": {
+        "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
+        "args": ["--scheme", "sisph", "--nx", "101", "--re", "100", "--tf", repr(TG_STEPS_TF),
+                 "--timestep", repr(TG_DT_SISPH), "--pfreq", "1", "--perturb", "0.1"],
+        "output": "taylor_green",
+        "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
+        "arrays": {"fluid": FLUID_PROPS[:-1]},
+        "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1, perturb=0.1),
     },
     "taylor-green-wcsph-2d-n101": {
         "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
