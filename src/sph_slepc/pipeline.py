@@ -438,8 +438,11 @@ def _extremes(run: _Run) -> None:
     case, say, particles = run.case, run.say, run.particles
     method, top = run.method, lambda_max_method(case)
     initial = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
-    if method in STARTED_FROM_BOX_MODES and "lambda_min" not in initial:
-        initial["lambda_min"] = starting_modes(case, run.operator, run.unknowns, run.kept_weights, run.comm)
+    if method in STARTED_FROM_BOX_MODES and (run.warm_started < 2 or "lambda_min" not in initial):
+        # the box's lowest modes: cold, or beside the vectors mapped from one snapshot (Rayleigh–Ritz on
+        # their span takes the smooth part at the new positions: docs/performance.md, "Warm starts")
+        initial["lambda_min"] = (initial.get("lambda_min", [])
+                                 + starting_modes(case, run.operator, run.unknowns, run.kept_weights, run.comm))
     say(f"  lambda_min by {method}: {run.why}; lambda_max by {top[0]}: {top[1]}; "
         f"relative error wanted {case.solve.tol:g}")
     solves, run.vectors = solve_extremes(
