@@ -60,7 +60,7 @@ from .solve.warm import (
     residual_weighted,
     start_vectors,
 )
-from .theory.error_bounds import dense_error_bound
+from .theory.error_bounds import ROUNDING_FLOOR, dense_error_bound
 
 
 #: A user's matrix is taken as symmetric when ‖A − Aᵀ‖_F ≤ this × ‖A‖_F.
@@ -804,7 +804,8 @@ def _said_spectrum(run: _Run) -> str:
     if not run.case.solve.extremes:
         line += f"\n  condition_number = {r.condition_number:.15g} (from the full spectrum"
         if np.isfinite(r.condition_number_error_estimate):
-            line += f"; relative error estimate {r.condition_number_error_estimate:.1e}, LAPACK's 256 ε ‖A‖"
+            line += (f"; relative error estimate {r.condition_number_error_estimate:.1e}, LAPACK's "
+                     f"{ROUNDING_FLOOR:g} ε ‖A‖")
         line += ")"
     return line
 

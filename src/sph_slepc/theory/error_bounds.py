@@ -1,7 +1,8 @@
 """Error estimates of an extreme eigenvalue from Ritz values and residual norms (plain NumPy,
 no solver): Kato–Temple with the nearest gap, Temple's inequality for a cluster
-(docs/solvers.md, §1), and the rounding floor of a dense symmetric eigensolve (§2).  ``solve/petsc/extremes.py`` certifies every SLEPc value with them;
-``tests/test_error_bounds.py`` checks them against dense eigensolves."""
+(docs/solvers.md, §1), and the rounding floor of a dense symmetric eigensolve (§2).
+``solve/petsc/extremes.py`` certifies every SLEPc value with them; ``tests/test_error_bounds.py``
+checks them against dense eigensolves."""
 from __future__ import annotations
 
 import math
@@ -10,17 +11,19 @@ import numpy as np
 
 #: Values closer than this (relative) are one degenerate eigenvalue.
 DEGENERATE = 1e-11
-#: The rounding floor of an eigenvalue in units of ε ‖A‖₂ (docs/solvers.md §2).
-ROUNDING_UNITS = 256.0
+#: Absolute accuracy floor of an eigenvalue, in units of ε ‖A‖ (the matrix itself is only known to
+#: about that: Weyl's bound for rounding of its entries; docs/solvers.md §2): the Lanczos run's floor
+#: and a dense solve's bound.
+ROUNDING_FLOOR = 256.0
 
 
 def dense_error_bound(values) -> float:
     """The absolute error of every eigenvalue a backward-stable dense symmetric solver (LAPACK)
     returns: |λ̂ − λ| ≤ p(n) ε ‖A‖₂ (Weyl's inequality for the backward error), with ‖A‖₂ =
-    max |λ̂| and p(n) = ``ROUNDING_UNITS`` (docs/solvers.md §2)."""
+    max |λ̂| and p(n) = ``ROUNDING_FLOOR`` (docs/solvers.md §2)."""
     values = np.asarray(values, dtype=float)
     top = float(np.max(np.abs(values))) if values.size else 0.0
-    return ROUNDING_UNITS * np.finfo(float).eps * max(top, np.finfo(float).tiny)
+    return ROUNDING_FLOOR * np.finfo(float).eps * max(top, np.finfo(float).tiny)
 
 
 def nearest_gap(values) -> float:

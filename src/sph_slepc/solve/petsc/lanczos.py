@@ -28,10 +28,7 @@ from petsc4py import PETSc
 from scipy.linalg import eigh_tridiagonal
 
 from ...particles import indexed_random
-
-#: Absolute accuracy floor of a Ritz value, in units of ε ‖A‖ (the matrix itself is only known
-#: to about that: Weyl's bound for rounding of its entries).
-ROUNDING_FLOOR = 256.0
+from ...theory.error_bounds import ROUNDING_FLOOR  # a Ritz value's floor, in units of ε ‖A‖
 #: Ritz values computed at each end when checking convergence (the nearest non-copy neighbour
 #: gives the gap).
 RITZ_PER_END = 8
