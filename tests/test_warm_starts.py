@@ -217,7 +217,8 @@ def _check_against_dense(results, case):
 
 
 def _same_on_every_rank(comm, carried):
-    digest = [carried.positions.sum(), *(f.sum() for f in carried.fields.values()), *carried.values.values()]
+    digest = [carried.positions.sum(), *(f.sum() for f in carried.fields.values()),
+              *np.concatenate([np.atleast_1d(v) for v in carried.values.values()])]
     assert all(np.array_equal(d, digest) for d in comm.allgather(digest))
 
 
@@ -374,3 +375,74 @@ def test_particles_that_moved_more_than_a_spacing_start_cold(comm, write_case, f
         started.append((results.warm_started, results.solves["lambda_min"]["pc_age"]))
         previous = results.carried
     assert started == [(0, 0), (1, 1), (0, 0)]  # the last: cold, its own hierarchy
+
+
+# -- λ_max of a separated top: the top two values from the top two vectors ----------------------
+def test_a_top_counts_as_separated_only_with_two_values_a_hundred_tol_apart():
+    from sph_slepc.solve.warm import SEPARATED_TOP, separated_top, top_left_separated
+
+    assert SEPARATED_TOP == 100.0
+    assert separated_top([10.0, 9.998], 1e-6)  # 2e-4 apart, relative: 200 tol
+    assert not separated_top([10.0, 9.9999], 1e-6)  # 1e-5 apart: 10 tol
+    assert separated_top([10.0, 9.9999, 9.0], 1e-8)  # 1 000 tol
+    assert not separated_top([10.0], 1e-8) and not separated_top([10.0, np.nan], 1e-8)
+    # kept: still 2e-3 apart, the largest moved 1e-3 of a previous gap of 3e-3
+    assert top_left_separated((10.0, 9.97), (10.01, 9.99), 1e-8) == ""
+    assert "no longer separated" in top_left_separated((10.0, 9.97), (10.0, 10.0 - 1e-8), 1e-8)
+    assert "moved" in top_left_separated((10.0, 9.97), (10.02, 9.99), 1e-8)  # 0.02 > half of 0.03
+
+
+def _jittered_snapshot(folder, k, shift):
+    """A jittered 20 × 20 periodic set (0.3 δr, no symmetry left at the top of its spectrum) moved by
+    ``shift`` times a smooth periodic field, as a PySPH file with gid in a shuffled order."""
+    x0 = Lattice(2, N_TG, jitter=0.3, seed=11).positions(np.arange(N_TG**2))
+    phase = 2 * np.pi * x0 / N_TG
+    x = np.mod(x0 + shift * np.c_[np.sin(phase[:, 1]), np.cos(phase[:, 0])], N_TG)
+    ids = np.arange(N_TG**2)
+    order = np.random.default_rng(200 + k).permutation(len(x))
+    path = folder / f"jittered{k}.hdf5"
+    write_pysph_hdf5(path, {"fluid": pysph_properties(x[order], {"gid": ids[order]})})
+    return {"particles": {"kind": "file", "path": str(path), "dim": 2, "spacing": 1.0,
+                          "box": [float(N_TG), float(N_TG)]},
+            "solve": {"tol": TOL}, "output": {"file": str(folder / f"rj{k}.h5"), "plots": False}}
+
+
+def test_a_separated_top_is_solved_for_two_values_and_a_changed_one_again_for_three(comm, write_case, folder):
+    """A file's set (λ_max certified by its residual alone): once the previous snapshot's top two
+    values are separated, λ_max is solved for those two from their two vectors, and meets tol
+    against the dense eigensolve; a previous top that claims a gap the new one does not have (the
+    largest value would have moved by more than half of it) is refused and solved again as cold."""
+    from dataclasses import replace
+
+    from sph_slepc.config import load_case
+    from sph_slepc.pipeline import run_case
+
+    data = []
+    if comm.rank == 0:
+        data = [_jittered_snapshot(folder, k, 0.02 * k) for k in range(3)]
+    data = comm.bcast(data, root=0)
+    cases = [load_case(write_case(d)) for d in data]
+    previous, runs = None, []
+    for case in cases:
+        results = run_case(case, comm, quiet=True, warm=previous, carry=True)
+        _check_against_dense(results, case)
+        _same_on_every_rank(comm, results.carried)
+        runs.append(results.solves["lambda_max"])
+        previous = results.carried
+    assert [r["reduced"] for r in runs] == [False, True, True]
+    assert [r["n_converged"] >= n for r, n in zip(runs, (3, 2, 2))] == [True] * 3
+    assert previous.fields["lambda_max"].shape[1] == len(runs[-1]["ritz_values"]) >= 2
+    top = runs[-1]["ritz_values"]
+    assert (top[0] - top[1]) / top[0] > 100 * TOL  # what let the solve be reduced
+
+    def rerun(values):
+        carried = replace(previous, values={**previous.values, "lambda_max": np.asarray(values)})
+        results = run_case(cases[2], comm, quiet=True, warm=carried)
+        _check_against_dense(results, cases[2])
+        return results.solves["lambda_max"]
+
+    v0 = top[0]
+    moved = rerun([1.5 * v0, 1.4 * v0])  # separated, but 0.5 v0 away: refused, solved for 3
+    assert not moved["reduced"] and moved["n_converged"] >= 3
+    plateau = rerun([v0, v0 * (1 - TOL)])  # a plateau before: not tried
+    assert not plateau["reduced"] and plateau["n_converged"] >= 3

@@ -43,7 +43,7 @@ from .solve.methods import (
 from .solve.petsc.components import connected_components, weakest_groups
 from .solve.petsc.conditioning import study_gmres, study_preconditioners
 from .solve.petsc.eigen import NotConvergedError, full_spectrum
-from .solve.petsc.extremes import solve_extremes
+from .solve.petsc.extremes import ReducedStart, solve_extremes
 from .solve.petsc.reuse import CarriedPreconditioner, permutation_to_previous, permuted_ksp
 from .solve.petsc.matrix import constant_vector, create_matrix, indicator_vectors, reduced_matrix
 from .solve.petsc.spectrum import gershgorin_upper, kpm_density
@@ -58,7 +58,9 @@ from .solve.warm import (
     mean_displacement,
     previous_index,
     residual_weighted,
+    separated_top,
     start_vectors,
+    top_left_separated,
 )
 from .theory.error_bounds import ROUNDING_FLOOR, dense_error_bound
 
@@ -437,6 +439,7 @@ def _extremes(run: _Run) -> None:
         return _nonsymmetric_extremes(run)
     case, say, particles = run.case, run.say, run.particles
     method, top = run.method, lambda_max_method(case)
+    reduced = _reduced_top(run, top[0])
     initial = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
     if method in STARTED_FROM_BOX_MODES and (run.warm_started < 2 or "lambda_min" not in initial):
         # the box's lowest modes: cold, or beside the vectors mapped from one snapshot (Rayleigh–Ritz on
@@ -454,7 +457,7 @@ def _extremes(run: _Run) -> None:
         log=say, initial=initial, preconditioner_mat=run.pc_mat,
         residual_bound=() if particles.is_lattice else ("lambda_max",), progress_seconds=run.progress_seconds,
         spaces=run.spaces, first_residual_tol=None if run.warm is None else run.warm.residual_tols,
-        preconditioner=run.reused, kept_preconditioner=run.kept_pc if run.carry else None,
+        preconditioner=run.reused, kept_preconditioner=run.kept_pc if run.carry else None, reduced=reduced,
     )
     if run.reused is not None:
         solves["lambda_min"].pc_age = run.reused_from.age + 1
@@ -548,6 +551,35 @@ def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None
         run.pc_mat = None
 
 
+#: The values of a reduced λ_max solve (``_reduced_top``): the top two, from their two vectors.
+REDUCED_TOP_VALUES = 2
+
+
+def _reduced_top(run: _Run, top_method: str) -> dict:
+    """{'lambda_max': ReducedStart} when this snapshot's λ_max may be solved for its top two values
+    alone, from the previous snapshot's top two vectors (one Krylov–Schur start, ``_one_start``),
+    else {}: a warm-started Krylov–Schur solve certified by its residual (a set that is not a
+    lattice), its values and ncv the project's, and the previous snapshot's top two values
+    separated (``warm.separated_top``).  Its result is kept only while the top stays separated
+    and its largest value on its branch (``warm.top_left_separated``); else λ_max is solved
+    again as a cold run solves it, from the usual start (docs/solvers.md §3)."""
+    case, user, tol = run.case, run.options, run.case.solve.tol
+    start = run.starts.get("lambda_max")
+    previous = None if run.warm is None else np.atleast_1d(run.warm.values.get("lambda_max", np.nan))
+    chosen = any(f"{prefix}eps_{key}" in user for prefix in ("", "lambda_max_") for key in ("type", "nev", "ncv"))
+    if (top_method != "krylovschur" or chosen or case.solve.lambda_max_nev or run.particles.is_lattice
+            or start is None or start.shape[1] < REDUCED_TOP_VALUES or previous is None
+            or not separated_top(previous, tol)):
+        return {}
+    earlier = run.earlier_starts.get("lambda_max")
+    vector = run.operator.createVecRight()
+    vector.setArray(np.ascontiguousarray(_one_start(run, start[:, :REDUCED_TOP_VALUES],
+                                                    None if earlier is None else earlier[:, :REDUCED_TOP_VALUES])))
+    previous = tuple(float(v) for v in previous[:REDUCED_TOP_VALUES])
+    return {"lambda_max": ReducedStart(REDUCED_TOP_VALUES, [vector],
+                                       lambda values: top_left_separated(previous, values, tol))}
+
+
 def _warm_initial(run: _Run, methods: dict) -> dict:
     """{name: [Vec]} of the warm start: every carried vector for a solve that searches its whole
     start (the Davidson methods: the previous lowest shell, and the one before's when it is carried:
@@ -611,7 +643,7 @@ def _carry(run: _Run) -> None:
     carried.earlier = run.warm.as_earlier() if run.warm_started else None
     for name in ("lambda_min", "lambda_max"):
         s = solves.get(name, {})
-        carried.values[name] = s.get("value", np.nan)
+        carried.values[name] = np.asarray(s.get("ritz_values") or (s.get("value", np.nan),), dtype=float)
         carried.residual_tols[name] = s.get("residual_tol", np.nan)
         carried.methods[name] = s.get("method", "")
         carried.relative_errors[name] = s.get("relative_error_estimate", np.nan)

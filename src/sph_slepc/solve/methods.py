@@ -145,7 +145,9 @@ def lambda_max_nev(particles) -> int:
     """Eigenvalues the SLEPc λ_max solve converges: 2d + 1 on a perfect periodic lattice (its
     top is a plateau of exactly degenerate values), 3 elsewhere (the nearest distinct value past
     a pair that a symmetry of the set can leave; measured on a jittered 3-D N = 125 000 set: the
-    same λ_max in 5 iterations against 12 with 2d + 1 = 7, whole run 35 s against 55 s)."""
+    same λ_max in 5 iterations against 12 with 2d + 1 = 7, whole run 35 s against 55 s).  A series'
+    snapshot whose previous top two values were separated is solved for those 2 first
+    (``pipeline._reduced_top``)."""
     return 2 * particles.dim + 1 if particles.is_perfect_periodic_lattice else 3
 
 

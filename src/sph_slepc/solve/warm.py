@@ -30,7 +30,8 @@ import numpy as np
 class Carried:
     """A run's state for the next snapshot; every array in the run's global order, the same on
     every rank.  ``fields[name]``: (N, k) columns nearest the end first; ``values[name]``: their
-    Ritz values; ``residual_tols[name]``: the relative residual tolerance the solve ended with."""
+    Ritz values (an array, nearest the end first); ``residual_tols[name]``: the relative residual
+    tolerance the solve ended with."""
 
     positions: np.ndarray
     box: np.ndarray | None = None
@@ -193,6 +194,37 @@ def start_vectors(carried: Carried, name: str, mapping: Mapping, rows: np.ndarra
     return np.ascontiguousarray(out)
 
 
+#: The top of a set that is not a lattice counts as separated when its two largest values are at
+#: least this many times ``tol`` apart (relative): no plateau of near-degenerate values there, on
+#: which a solve started from few vectors could converge on a lower member (the 1-value solves
+#: that did so were off by twice their estimate, on plateaus a few ``tol`` wide: docs/solvers.md
+#: §3).  Measured: 1.9e-4 (19 000 ``tol`` at 1e-8) on the SISPH run from a perturbed lattice,
+#: within 8.5e-9 on the one from a perfect lattice.
+SEPARATED_TOP = 100.0
+
+
+def separated_top(values, tol: float) -> bool:
+    """Whether the top Ritz values ``values`` (largest first) of a snapshot's λ_max solve hold
+    two values at least ``SEPARATED_TOP · tol`` apart, relative: the next snapshot's λ_max may be
+    solved for the top two values alone, from their two vectors (``top_left_separated``)."""
+    values = np.asarray(values, dtype=float)
+    return bool(len(values) >= 2 and np.all(np.isfinite(values[:2])) and values[0] > 0.0
+                and values[0] - values[1] >= SEPARATED_TOP * tol * values[0])
+
+
+def top_left_separated(previous, values, tol: float) -> str:
+    """Why the top two values ``values`` of a λ_max solve started from the previous snapshot's top
+    two vectors (whose values were ``previous``) are not to be trusted ('' when they are): the
+    two are no longer ``SEPARATED_TOP · tol`` apart (a plateau may hide a larger member), or the
+    largest moved by more than half the previous gap (it may have left its branch for another)."""
+    if not separated_top(values, tol):
+        return "its top two values are no longer separated"
+    moved, gap = abs(values[0] - previous[0]), previous[0] - previous[1]
+    if moved > 0.5 * gap:
+        return f"its largest value moved by {moved / previous[0]:.1e} (relative), more than half the previous gap"
+    return ""
+
+
 def extrapolated(latest: np.ndarray, earlier: np.ndarray, dot) -> np.ndarray:
     """The linear extrapolation 2 y₁ − s y₂ in time of a unit eigenvector from the latest snapshot's
     (``latest``, mapped) and the one before's (``earlier``, mapped), s = sign⟨y₁, y₂⟩ (an eigenvector's
@@ -215,4 +247,5 @@ def residual_weighted(columns: np.ndarray, relative_residuals: np.ndarray) -> np
     return columns @ (r.min() / r)
 
 
-__all__ = ["Carried", "Mapping", "extrapolated", "fields_of", "previous_index", "residual_weighted", "start_vectors", "unique_identity"]
+__all__ = ["Carried", "Mapping", "SEPARATED_TOP", "extrapolated", "fields_of", "previous_index", "residual_weighted",
+           "separated_top", "start_vectors", "top_left_separated", "unique_identity"]

@@ -41,6 +41,9 @@ from .eigen import NotConvergedError, merged_options, options_in_database, solve
 from .lanczos import LanczosError, lanczos_extremes
 
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
+#: The methods of an end solved by SLEPc (``SLEPC_OPTIONS``' and Krylov–Schur): those a
+#: ``ReducedStart`` applies to.
+SLEPC_ENDS = frozenset({"krylovschur", *SLEPC_OPTIONS})
 NAMES = {which: name for name, which in WHICH.items()}
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
 #: estimate misses the tolerance.
@@ -89,9 +92,24 @@ class Extreme:
     pc_applications: int = -1  # preconditioner applications, all attempts (-1: not counted by SLEPc)
     own_reductions: int = 0  # MPI reductions outside PETSc (the Lanczos run's; PETSc's own are in its log)
     pc_age: int = -1  # snapshots since the λ_min preconditioner was built (0: for this one; -1: none carried)
+    ritz_values: tuple = ()  # the converged vectors' Ritz values, nearest the end first (SLEPc and Davidson)
+    reduced: bool = False  # λ_max of a series' snapshot solved for fewer values from fewer vectors (``ReducedStart``)
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+@dataclass
+class ReducedStart:
+    """A SLEPc end of a series' snapshot solved first for ``nev`` values from the ``initial``
+    vectors (consumed), fewer than the solve's own: the previous snapshot's top two, where its top
+    was separated (``solve/warm.py``, ``separated_top``).  ``refused(ritz_values)`` says why the
+    result is not to be trusted ('' when it is); then the end is solved again as it would have
+    been, from ``solve_extremes``' ``initial``."""
+
+    nev: int
+    initial: list
+    refused: object  # callable: tuple of Ritz values -> str
 
 
 def _user_picks_slepc(name: str, user: dict) -> bool:
@@ -104,7 +122,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                    preconditioner_mat: PETSc.Mat | None = None, residual_bound: tuple = (),
                    progress_seconds: float | None = None, spaces: dict | None = None,
                    first_residual_tol: dict | None = None, preconditioner: PETSc.KSP | None = None,
-                   kept_preconditioner: dict | None = None):
+                   kept_preconditioner: dict | None = None, reduced: dict | None = None):
     """{name: Extreme} for ``lambda_min`` and ``lambda_max`` (``methods[name]``: ``lanczos``,
     ``krylovschur``, ``gd-gamg``, ``gd-hypre``, ``davidson-hypre`` or ``davidson-gamg``) and
     {name: unit eigenvector} when ``vectors``.  Raises NotConvergedError (SLEPc's reason, or
@@ -124,10 +142,13 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     ``preconditioner`` (a set-up KSP, not consumed: a previous snapshot's hierarchy,
     ``solve/petsc/reuse.py``) is the project's Davidson λ_min solve's instead of one built from
     ``preconditioner_mat``; with ``kept_preconditioner`` (a dict) the one λ_min built is left there
-    (``lambda_min``; the caller destroys it) instead of destroyed."""
+    (``lambda_min``; the caller destroys it) instead of destroyed.  ``reduced`` ({name:
+    ReducedStart}, consumed) solves a SLEPc end first for fewer values from fewer vectors, and
+    again as it would have been when that result is refused."""
     user = dict(user_options or {})
     log = log or (lambda message: None)
     initial = dict(initial or {})
+    reduced = dict(reduced or {})
     n = mat.getSize()[0]
     room = n - len(null_space)
     if room < 1:
@@ -135,7 +156,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                                 "(no particle has a neighbour within the support)")
     if room < 2 * max((nev or {}).values(), default=5) + 2:
         t0 = time.perf_counter()
-        for v in (v for vs in initial.values() for v in vs):
+        for v in (v for vs in [*initial.values(), *(r.initial for r in reduced.values())] for v in vs):
             v.destroy()
         out, vecs = _dense_extremes(mat, null_space, tol, vectors)
         for extreme in out.values():
@@ -172,22 +193,48 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
     for name in ("lambda_min", "lambda_max"):
         if name == "lambda_max" and preconditioner_mat is not None:  # before λ_max's basis exists
             preconditioner_mat.destroy()
+        first = reduced.pop(name, None)
+        if first is not None and methods[name] not in SLEPC_ENDS:  # a SLEPc end's only
+            for v in first.initial:
+                v.destroy()
+            first = None
         if methods[name] == "lanczos":
             for v in initial.pop(name, []):
                 v.destroy()
             continue
         wanted = (nev or {}).get(name, 5 if name == "lambda_min" else 2)
         t0 = time.perf_counter()
+
+        def certified(n_values, start, space, name=name):
+            return _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], n_values,
+                                      user, log, start, preconditioner_mat if name == "lambda_min" else None,
+                                      trust_gap=name not in residual_bound,
+                                      progress_seconds=progress_seconds, space=space,
+                                      first_tol=(first_residual_tol or {}).get(name),
+                                      ksp=preconditioner if name == "lambda_min" else None,
+                                      keep=kept_preconditioner if name == "lambda_min" else None)
+
         space = None if spaces is None else []
         with _log_stage(name):
-            out[name], vector = _certified_extreme(mat, name, methods[name], tol, null_space, ncv[name], wanted,
-                                                   user, log, initial.pop(name, []),
-                                                   preconditioner_mat if name == "lambda_min" else None,
-                                                   trust_gap=name not in residual_bound,
-                                                   progress_seconds=progress_seconds, space=space,
-                                                   first_tol=(first_residual_tol or {}).get(name),
-                                                   ksp=preconditioner if name == "lambda_min" else None,
-                                                   keep=kept_preconditioner if name == "lambda_min" else None)
+            if first is not None:
+                try:
+                    out[name], vector = certified(first.nev, first.initial, space)
+                    why = first.refused(out[name].ritz_values)
+                except NotConvergedError as exc:
+                    vector, why = None, str(exc)
+                if not why:
+                    out[name].reduced = True
+                    for v in initial.pop(name, []):
+                        v.destroy()
+                else:
+                    log(f"  {name}: the {first.nev} values from the previous snapshot's vectors are not kept: "
+                        f"{why}; solved again for {wanted}")
+                    for v in [vector, *(space or [])] if vector is not None else space or []:
+                        v.destroy()
+                    space = None if spaces is None else []
+                    first = None
+            if first is None:
+                out[name], vector = certified(wanted, initial.pop(name, []), space)
         out[name].seconds = time.perf_counter() - t0
         if spaces is not None:
             spaces[name] = [vector.copy(), *space]
@@ -468,6 +515,6 @@ def _repeat_until_certified(mat, name, tol, floor, residual_tol, deflation, opti
         converged_reason="LIMITED_BY_ROUNDING" if floor > tol * abs(value) else solve.converged_reason, n_converged=solve.n_converged,
         residual_norm=rho, relative_residual=rho / abs(value) if value else math.inf, residual_tol=solve.tol,
         gap=float(gap), ncv=solve.ncv, deflation_dim=solve.deflation_dim, matrix_size=solve.matrix_size,
-        attempts=attempt + 1,
+        attempts=attempt + 1, ritz_values=tuple(float(t) for t in theta),
     )
     return extreme, x
