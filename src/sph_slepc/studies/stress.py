@@ -504,6 +504,96 @@ def probe_lambda_max_rules(ctx):
     return rows
 
 
+def _pysph_file(ctx: Context, x: np.ndarray, fields: dict) -> str:
+    """Rank 0 writes ``x`` and ``fields`` in PySPH's HDF5 layout (``particles/fluid/arrays``)."""
+    path = ctx.fresh("snapshot") + ".hdf5"
+
+    def write():
+        import h5py
+
+        with h5py.File(path, "w") as f:
+            f.create_group("solver_data").attrs["t"] = 0.0
+            arrays = f.create_group("particles/fluid/arrays")
+            for prop, data in {"x": x[:, 0], "y": x[:, 1], "z": np.zeros(len(x)), **fields}.items():
+                arrays.create_dataset(prop, data=np.asarray(data, dtype=float)).attrs["stored"] = True
+
+    ctx.on_root(write)
+    return path
+
+
+#: The series of ``probe_warm_lambda_max``: (n, jitter, per-particle volumes, tol).
+WARM_TOP_SERIES = {
+    "quick": [(20, 0.05, False, 1e-6), (20, 0.3, True, 1e-10), (20, 0.1, False, 1e-8), (20, 0.05, True, 1e-8)],
+    "heavy": [(n, j, v, t) for n in (16, 24, 30) for j in (0.05, 0.1, 0.3) for v in (False, True)
+              for t in (1e-6, 1e-8, 1e-10)],
+}
+
+
+@_probe("plateau", "λ_max of a series from the previous top")
+def probe_warm_lambda_max(ctx):
+    """A series of 4 snapshots of a jittered periodic set moved by a smooth field (files with gid,
+    uniform or m/ρ volumes; a file's λ_max is certified by its residual alone), each run warm
+    started from the one before: every λ_max within its estimate of the dense eigensolve, and the
+    top solved for 2 values (``reduced``) wherever the dense top two of the snapshot and of the one
+    before are at least 200 ``tol`` apart and λ_max moved by less than a quarter of the previous
+    gap (the rule, docs/solvers.md §3, asks for 100 and a half: the margin is for the Ritz values)."""
+    from ..config import load_case
+    from ..kernels import make_kernel
+    from ..operator.reference import dense_symmetrised
+    from ..particles import Lattice
+    from ..pipeline import run_case
+
+    family, name = "plateau", probe_warm_lambda_max.probe_name
+    rows = []
+    for n, jitter, volumes, tol in WARM_TOP_SERIES["quick" if ctx.quick else "heavy"]:
+        x0 = Lattice(2, n, jitter=jitter, seed=n + int(100 * jitter)).positions(np.arange(n * n))
+        phase = 2 * np.pi * x0 / n
+        previous, dense_before, errors, taken, expected_taken, failed = None, None, [], 0, 0, ""
+        for k in range(4):
+            x = np.mod(x0 + 0.03 * k * np.c_[np.sin(phase[:, 1]), np.cos(phase[:, 0])], n)
+            fields = {"gid": np.arange(n * n)}
+            if volumes:
+                fields.update(m=np.full(n * n, 1000.0), rho=1000.0 * (1.0 + 0.1 * np.sin(2 * np.pi * x[:, 0] / n)))
+            data = {"particles": {"kind": "file", "path": _pysph_file(ctx, x, fields), "dim": 2, "spacing": 1.0,
+                                  "box": [float(n), float(n)], "volumes": "m/rho" if volumes else "uniform"},
+                    "kernel": {"name": "wendland-c2", "h_over_dr": 2.0}, "solve": {"tol": tol},
+                    "output": {"plots": False}}
+            case = load_case(_case_file(ctx, data))
+            try:
+                results = run_case(case, ctx.comm, quiet=True, warm=previous, carry=True)
+            except Exception as exc:  # noqa: BLE001 - a probe reports what the tool did
+                failed = f"snapshot {k}: {type(exc).__name__}: {_one_line(exc)}"
+                break
+            previous = results.carried
+            p = case.particles
+            kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
+            positions = p.positions(np.arange(p.n_particles))
+            if volumes:
+                dense = np.linalg.eigvalsh(dense_symmetrised(kernel, positions, p.volumes(np.arange(p.n_particles)),
+                                                             p.box)[1])
+            else:
+                dense = np.linalg.eigvalsh(dense_minus_laplacian(kernel, positions, p.volume, p.box))
+            s = results.solves["lambda_max"]
+            errors.append((abs(s["value"] - dense[-1]), s["error_estimate"] + 64 * EPS * dense[-1]))
+            taken += bool(s["reduced"])
+            if dense_before is not None:
+                gaps = [(d[-1] - d[-2]) / d[-1] for d in (dense_before, dense)]
+                moved = abs(dense[-1] - dense_before[-1])
+                expect = min(gaps) >= 200 * tol and moved < 0.25 * (dense_before[-1] - dense_before[-2])
+                expected_taken += expect
+                if expect and not s["reduced"]:
+                    failed = f"snapshot {k}: solved for 3 values where the top two are {min(gaps):.1e} apart"
+            dense_before = dense
+        series = f"2-D {n}² jitter {jitter:g}, {'m/ρ' if volumes else 'uniform'} volumes, tol {tol:g}, 4 snapshots"
+        expected = "every λ_max within its estimate (dense); 2 values wherever the top is 200 tol apart"
+        worst = max((e / b for e, b in errors), default=math.inf)
+        within = len(errors) == 4 and all(e <= b for e, b in errors)
+        observed = failed or (f"error/estimate at most {worst:.2f}; reduced at {taken} of 3 warm snapshots "
+                              f"({expected_taken} expected at least)")
+        rows.append(_row(family, name, series, expected, observed, within and not failed))
+    return rows
+
+
 def _compare_dense(family, name, case, r, ref, rtol=1e-8):
     expected = (f"{ref.n_zero} component{'s' if ref.n_zero > 1 else ''}; λ_min = {ref.lambda_min:.10g}, "
                 f"λ_max = {ref.lambda_max:.10g} (dense) to {rtol:g}")
