@@ -241,8 +241,7 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
     import numpy as np
     from petsc4py import PETSc
 
-    from .solve.petsc.limits import plan_of, ranks_on_node, refusal
-    from .solve.plan import memory_limit
+    from .solve.petsc.limits import node_fit, plan_of, refusal
 
     if getattr(case.particles, "is_matrix", False):  # its size is the file's: no plan of the assembly
         if dry_run and comm.rank == 0:
@@ -254,8 +253,7 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
         if problem:
             fail(comm, f"{case.path}: {problem}", 2)
         return not problem
-    here, _ = ranks_on_node(comm)
-    limit = memory_limit()
+    here, _, limit, fits = node_fit(plan, comm)
     if comm.rank == 0:
         print("\n".join(plan.lines()))
         indices = plan.index_problem(int(np.iinfo(PETSc.IntType).max))
@@ -264,9 +262,8 @@ def _check_plan(case, comm, dry_run: bool, petsc_options: dict, ranks: int | Non
         if ranks is not None:
             _print_model(case, kernel, ranks, methods, petsc_options, network or {}, indices)
         elif limit is not None:
-            too_big = plan.memory_per_rank * here > limit
             print(f"  this machine: {limit / 2**30:.2f} GiB available for {here} rank(s): "
-                  f"{'does not fit' if too_big else 'fits'}")
+                  f"{'fits' if fits else 'does not fit'}")
     return True
 
 

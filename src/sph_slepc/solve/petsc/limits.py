@@ -28,6 +28,15 @@ def ranks_on_node(comm) -> tuple[int, int]:
     return here, node_rank
 
 
+def node_fit(plan, comm, extra_per_rank: float = 0.0) -> tuple[int, int, float | None, bool]:
+    """(ranks of ``comm`` on this rank's node, this rank's place among them, the node's
+    ``memory_limit()`` or None, whether ``plan.memory_per_rank`` + ``extra_per_rank`` bytes for each
+    of those ranks fits it) (collective)."""
+    here, node_rank = ranks_on_node(comm)
+    limit = memory_limit()
+    return here, node_rank, limit, limit is None or (plan.memory_per_rank + extra_per_rank) * here <= limit
+
+
 def refusal(plan, comm, extra_per_rank: float = 0.0) -> str | None:
     """Why ``plan`` cannot run on ``comm`` here (the same line on every rank, starting at the case's
     key ``particles``), or None: N or a rank's non-zeros past PETSc's largest index, then the
@@ -36,11 +45,10 @@ def refusal(plan, comm, extra_per_rank: float = 0.0) -> str | None:
     indices = plan.index_problem(int(np.iinfo(PETSc.IntType).max))
     if indices:
         return f"particles: {indices} (--dry-run shows the plan)"
-    here, node_rank = ranks_on_node(comm)
-    limit = memory_limit()
+    here, node_rank, limit, fits = node_fit(plan, comm, extra_per_rank)
     a_rank = plan.memory_per_rank + extra_per_rank
     mine = None
-    if node_rank == 0 and limit is not None and a_rank * here > limit:
+    if node_rank == 0 and not fits:
         held = (f"{extra_per_rank / 2**30:.2f} GiB" if extra_per_rank >= 2**30
                 else f"{extra_per_rank / 2**20:.2f} MiB")
         carried = f", of which {held} the previous snapshot's vectors" if extra_per_rank else ""
@@ -51,4 +59,4 @@ def refusal(plan, comm, extra_per_rank: float = 0.0) -> str | None:
     return found[0] if found else None
 
 
-__all__ = ["plan_of", "ranks_on_node", "refusal"]
+__all__ = ["node_fit", "plan_of", "ranks_on_node", "refusal"]
