@@ -64,18 +64,20 @@ def connected_components(rows: LocalRows, comm: MPI.Comm) -> tuple[int, np.ndarr
 
 
 def _owner_values(comm, start, n_own, n_global, values, ghosts) -> np.ndarray:
-    """``values`` (one per own row: floats, or integers < 2^53) of the rows ``ghosts`` from their
-    owners, as floats."""
-    vec = PETSc.Vec().createMPI((n_own, n_global), comm=comm)
-    vec.setArray(np.asarray(values, dtype=float))
-    ghost_vec = PETSc.Vec().createSeq(len(ghosts), comm=PETSc.COMM_SELF)
-    index_set = PETSc.IS().createGeneral(ghosts.astype(PETSc.IntType), comm=PETSc.COMM_SELF)
+    """``values`` (one per own row, or a row of k per own row: floats, or integers < 2^53) of the
+    rows ``ghosts`` from their owners, as floats (one scatter of blocks of k)."""
+    values = np.asarray(values, dtype=float)
+    k = 1 if values.ndim == 1 else values.shape[1]
+    vec = PETSc.Vec().createMPI((n_own * k, n_global * k), bsize=k, comm=comm)
+    vec.setArray(np.ascontiguousarray(values).ravel())
+    ghost_vec = PETSc.Vec().createSeq(len(ghosts) * k, bsize=k, comm=PETSc.COMM_SELF)
+    index_set = PETSc.IS().createBlock(k, ghosts.astype(PETSc.IntType), comm=PETSc.COMM_SELF)
     scatter = PETSc.Scatter().create(vec, index_set, ghost_vec, None)
     scatter.scatter(vec, ghost_vec, addv=PETSc.InsertMode.INSERT_VALUES, mode=PETSc.ScatterMode.FORWARD)
     out = ghost_vec.getArray().copy()
     for obj in (scatter, index_set, ghost_vec, vec):
         obj.destroy()
-    return out
+    return out if values.ndim == 1 else out.reshape(len(ghosts), k)
 
 
 def weakest_groups(rows: LocalRows, labels: np.ndarray, n_components: int, strong_labels: np.ndarray,
@@ -104,8 +106,8 @@ def weakest_groups(rows: LocalRows, labels: np.ndarray, n_components: int, stron
             column_group, column_u = group[column], u[column]
         else:
             ghosts, where = np.unique(column, return_inverse=True)
-            column_group = _owner_values(comm, start, n_own, rows.n_global, group, ghosts).astype(np.int64)[where]
-            column_u = _owner_values(comm, start, n_own, rows.n_global, u, ghosts)[where]
+            fetched = _owner_values(comm, start, n_own, rows.n_global, np.column_stack([group, u]), ghosts)[where]
+            column_group, column_u = fetched[:, 0].astype(np.int64), fetched[:, 1]
         apart = column_group != group[row]
         keys.append(group[row[apart]] * n_strong + column_group[apart])
         cuts.append(-data[weak[apart]] * u[row[apart]] * column_u[apart])
