@@ -471,3 +471,31 @@ def test_a_jump_of_kappa_is_explained_by_the_nearly_detached_group_in_the_series
     assert np.all(bound[1:] >= 0.5 * kappa[1:])
     report = (out.parent / "out.md").read_text()
     assert f"| 3 (κ ≥ {bound[1]:.3g}) |" in report and f"| 1 (κ ≥ {bound[2]:.3g}) |" in report
+
+
+@pytest.mark.parametrize("run, reduced", [("taylor-green-sisph-perturbed-2d-n101-steps", [0, 1, 1, 1]),
+                                          ("taylor-green-sisph-2d-n101-steps", [0, 0, 0, 0])])
+def test_a_real_series_solves_a_separated_top_for_two_values_and_a_plateau_for_three(tmp_path, comm, run, reduced):
+    """PySPH's SISPH Taylor–Green at every step (the committed runs): from a perturbed lattice the
+    top two values are 1.9e-4 of λ_max apart (ARPACK), far past 100 tol, and λ_max moves 1e-5 a
+    step, so every warm snapshot's λ_max is solved for those two (``series/lambda_max_reduced``);
+    from the perfect lattice the top is a plateau (4 + 4 values within 8.5e-9), never reduced."""
+    pytest.importorskip("petsc4py")
+    root = os.path.join(os.path.dirname(__file__), "..", "cases")
+    with open(os.path.join(root, "series", f"{run}.yaml")) as fh:
+        data = yaml.safe_load(fh)
+    data["particles"]["path"] = os.path.abspath(os.path.join(root, "data", "series", run, "*.hdf5"))
+    data["solve"]["tol"] = 1e-8
+    data["output"] = {"plots": False, "report": True}
+    case = tmp_path / "case.yaml"  # each rank's own folder, as the other tests here
+    case.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "out.h5"
+    assert run_series([str(case), "--output", str(out), "--quiet"]) == 0
+    if comm.rank != 0:
+        return
+    with h5py.File(out, "r") as f:
+        s = {key: f["series"][key][()] for key in f["series"]}
+    np.testing.assert_array_equal(s["warm_started"], [0, 1, 2, 2])
+    np.testing.assert_array_equal(s["lambda_max_reduced"], reduced)
+    assert np.all(s["lambda_max_error_estimate"] <= 1e-8) and np.all(s["lambda_min_error_estimate"] <= 1e-8)
+    assert ("λ_max: top two" in (tmp_path / "out.md").read_text()) == any(reduced)

@@ -24,12 +24,13 @@ from .results import replacing, write_atomically, write_versions
 #: The per-snapshot datasets of ``series/`` (floats and integers; ``source`` is a string).
 COLUMNS = ("time", "index", "n_particles", "condition_number", "condition_number_error_estimate", "lambda_min",
            "lambda_min_error_estimate", "lambda_max", "lambda_max_error_estimate", "n_surface", "eigen_seconds",
-           "seconds", "warm_started", "kappa_lower_bound", "n_detached", "source")
+           "seconds", "warm_started", "lambda_max_reduced", "kappa_lower_bound", "n_detached", "source")
 #: Columns a series file written before them may lack, and what they read as.
-LATER_COLUMNS = {"kappa_lower_bound": np.nan, "n_detached": 0}
+LATER_COLUMNS = {"kappa_lower_bound": np.nan, "n_detached": 0, "lambda_max_reduced": 0}
 #: Columns of non-symmetric operators only (κ₂ = σ_max/σ_min).
 NONSYMMETRIC_COLUMNS = ("condition_number_2", "condition_number_2_error_estimate")
 _INTEGER = {"index": np.int64, "n_particles": np.int64, "n_surface": np.int64, "warm_started": np.int8,
+            "lambda_max_reduced": np.int8,
             "n_detached": np.int64}
 #: A relative error below this is drawn without error bars (they would be thinner than the line).
 VISIBLE_ERROR = 1e-3
@@ -72,7 +73,9 @@ class Series:
 def row_of(results, index: int, time: float, source: str, seconds: float, warm_started: int) -> dict:
     """The row of one snapshot's run (``output.results.Results``): its values, their relative error
     estimates, N, the surface particles, the eigen-solve's and the whole run's seconds, and how many
-    earlier snapshots its solves started from (``warm_started``: 0 cold, 1, 2), and κ's lower bound from
+    earlier snapshots its solves started from (``warm_started``: 0 cold, 1, 2), whether its λ_max was
+    solved for the top two values from the previous top two (``lambda_max_reduced``, docs/solvers.md §3),
+    and κ's lower bound from
     one indicator with the particles of a nearly detached group (``pipeline._nearly_detached``)."""
     solves = results.solves
     row = {
@@ -84,6 +87,7 @@ def row_of(results, index: int, time: float, source: str, seconds: float, warm_s
         "lambda_max_error_estimate": float(solves.get("lambda_max", {}).get("relative_error_estimate", np.nan)),
         "n_surface": int(results.n_surface), "eigen_seconds": float(results.timings.get("extremes", np.nan)),
         "seconds": float(seconds), "warm_started": int(warm_started),
+        "lambda_max_reduced": int(bool(solves.get("lambda_max", {}).get("reduced", False))),
         "kappa_lower_bound": float(results.kappa_lower_bound), "n_detached": int(results.n_detached), "source": source,
     }
     if not results.symmetric:
@@ -314,7 +318,8 @@ def series_report_text(s: Series, results_name: str, figures=()) -> str:
             cells = [r["index"], _g(r["time"], 6) if timed else r["index"], f"`{os.path.basename(r['source'])}`",
                      r["n_particles"], _g(r["condition_number"], 10), _g(r["condition_number_error_estimate"], 2),
                      _g(r["lambda_min"], 10), _g(r["lambda_max"], 10), _g(r["seconds"], 3),
-                     ("no", "yes", "yes, 2")[min(int(r["warm_started"]), 2)],
+                     ("no", "yes", "yes, 2")[min(int(r["warm_started"]), 2)]
+                     + ("; λ_max: top two" if r.get("lambda_max_reduced") else ""),
                      f"{int(r['n_detached'])} (κ ≥ {_g(r['kappa_lower_bound'], 3)})" if r.get("n_detached") else "—"]
             cells += [r.get("ppe_iterations", {}).get(name, "—") for name in names]
             body.append(cells)
