@@ -163,6 +163,16 @@ def single_run_kappa(tmp_path, comm, file: str) -> dict:
             "n_particles": r.n_particles}
 
 
+def _quiet_series(case, out, comm) -> dict | None:
+    """The series command on ``case`` (--quiet, to ``out``), collectively; its ``series/`` datasets
+    read back on rank 0 (None elsewhere)."""
+    assert run_series([str(case), "--output", str(out), "--quiet"]) == 0
+    if comm.rank != 0:
+        return None
+    with h5py.File(out, "r") as f:
+        return {key: f["series"][key][()] for key in f["series"]}
+
+
 def run_series(argv, after_snapshot=None):
     from mpi4py import MPI
 
@@ -459,11 +469,9 @@ def test_a_jump_of_kappa_is_explained_by_the_nearly_detached_group_in_the_series
         "solve": {"extremes": False, "spectrum": "full"},
         "output": {"file": str(tmp_path / "dsph.h5"), "plots": False}}))
     out = tmp_path / "out.h5"
-    assert run_series([str(case), "--output", str(out), "--quiet"]) == 0
-    if comm.rank != 0:
+    s = _quiet_series(case, out, comm)
+    if s is None:
         return
-    with h5py.File(out, "r") as f:
-        s = {key: f["series"][key][()] for key in f["series"]}
     kappa, bound = s["condition_number"], s["kappa_lower_bound"]
     np.testing.assert_array_equal(s["n_detached"], [0, 3, 1])
     assert np.all(bound <= kappa * (1 + 1e-2))
@@ -490,11 +498,9 @@ def test_a_real_series_solves_a_separated_top_for_two_values_and_a_plateau_for_t
     case = tmp_path / "case.yaml"  # each rank's own folder, as the other tests here
     case.write_text(yaml.safe_dump(data, sort_keys=False))
     out = tmp_path / "out.h5"
-    assert run_series([str(case), "--output", str(out), "--quiet"]) == 0
-    if comm.rank != 0:
+    s = _quiet_series(case, out, comm)
+    if s is None:
         return
-    with h5py.File(out, "r") as f:
-        s = {key: f["series"][key][()] for key in f["series"]}
     np.testing.assert_array_equal(s["warm_started"], [0, 1, 2, 2])
     np.testing.assert_array_equal(s["lambda_max_reduced"], reduced)
     assert np.all(s["lambda_max_error_estimate"] <= 1e-8) and np.all(s["lambda_min_error_estimate"] <= 1e-8)
