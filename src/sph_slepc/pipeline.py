@@ -439,8 +439,8 @@ def _extremes(run: _Run) -> None:
         return _nonsymmetric_extremes(run)
     case, say, particles = run.case, run.say, run.particles
     method, top = run.method, lambda_max_method(case)
-    reduced = _reduced_top(run, top[0])
-    initial = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
+    initial, weighted = _warm_initial(run, {"lambda_min": method, "lambda_max": top[0]})
+    reduced = _reduced_top(run, top[0], weighted.get("lambda_max"))
     if method in STARTED_FROM_BOX_MODES and (run.warm_started < 2 or "lambda_min" not in initial):
         # the box's lowest modes: cold, or beside the vectors mapped from one snapshot (Rayleigh–Ritz on
         # their span takes the smooth part at the new positions: docs/performance.md, "Warm starts")
@@ -555,37 +555,39 @@ def _reuse_preconditioner(run: _Run, mapping: Mapping, by_position: int) -> None
 REDUCED_TOP_VALUES = 2
 
 
-def _reduced_top(run: _Run, top_method: str) -> dict:
+def _reduced_top(run: _Run, top_method: str, weighted: tuple | None) -> dict:
     """{'lambda_max': ReducedStart} when this snapshot's λ_max may be solved for its top two values
-    alone, from the previous snapshot's top two vectors (one Krylov–Schur start, ``_one_start``),
-    else {}: a warm-started Krylov–Schur solve certified by its residual (a set that is not a
-    lattice), its values and ncv the project's, and the previous snapshot's top two values
-    separated (``warm.separated_top``).  Its result is kept only while the top stays separated
-    and its largest value on its branch (``warm.top_left_separated``); else λ_max is solved
-    again as a cold run solves it, from the usual start (docs/solvers.md §3)."""
+    alone, from the previous snapshot's top two vectors (``weighted``: the Krylov–Schur start's
+    columns and residuals, ``_krylov_columns``; the first two, weighted as ``_warm_initial``
+    weights them all), else {}: a warm-started Krylov–Schur solve certified by its residual (a set
+    that is not a lattice), its values and ncv the project's, and the previous snapshot's top two
+    values separated (``warm.separated_top``).  Its result is kept only while the top stays
+    separated and its largest value on its branch (``warm.top_left_separated``); else λ_max is
+    solved again as a cold run solves it, from the usual start (docs/solvers.md §3)."""
     case, user, tol = run.case, run.options, run.case.solve.tol
-    start = run.starts.get("lambda_max")
     previous = None if run.warm is None else np.atleast_1d(run.warm.values.get("lambda_max", np.nan))
     chosen = any(f"{prefix}eps_{key}" in user for prefix in ("", "lambda_max_") for key in ("type", "nev", "ncv"))
     if (top_method != "krylovschur" or chosen or case.solve.lambda_max_nev or run.particles.is_lattice
-            or start is None or start.shape[1] < REDUCED_TOP_VALUES or previous is None
+            or weighted is None or weighted[0].shape[1] < REDUCED_TOP_VALUES or previous is None
             or not separated_top(previous, tol)):
         return {}
-    earlier = run.earlier_starts.get("lambda_max")
+    columns, residuals = weighted
     vector = run.operator.createVecRight()
-    vector.setArray(np.ascontiguousarray(_one_start(run, start[:, :REDUCED_TOP_VALUES],
-                                                    None if earlier is None else earlier[:, :REDUCED_TOP_VALUES])))
+    vector.setArray(np.ascontiguousarray(residual_weighted(columns[:, :REDUCED_TOP_VALUES],
+                                                           residuals[:REDUCED_TOP_VALUES])))
     previous = tuple(float(v) for v in previous[:REDUCED_TOP_VALUES])
     return {"lambda_max": ReducedStart(REDUCED_TOP_VALUES, [vector],
                                        lambda values: top_left_separated(previous, values, tol))}
 
 
-def _warm_initial(run: _Run, methods: dict) -> dict:
-    """{name: [Vec]} of the warm start: every carried vector for a solve that searches its whole
-    start (the Davidson methods: the previous lowest shell, and the one before's when it is carried:
-    their span holds the extrapolation in time); for a Krylov–Schur solve (which starts from one
-    vector) the one vector of ``_one_start``; nothing for the Lanczos run."""
-    out = {}
+def _warm_initial(run: _Run, methods: dict) -> tuple[dict, dict]:
+    """({name: [Vec]} of the warm start, {name: (columns, residuals)} of its Krylov–Schur ends):
+    every carried vector for a solve that searches its whole start (the Davidson methods: the
+    previous lowest shell, and the one before's when it is carried: their span holds the
+    extrapolation in time); for a Krylov–Schur solve (which starts from one vector) the columns of
+    ``_krylov_columns`` weighted by the inverse of their residuals (``warm.residual_weighted``);
+    nothing for the Lanczos run."""
+    out, weighted = {}, {}
     for name, start in run.starts.items():
         method, user = methods[name], run.options
         eps_type = user.get(f"{name}_eps_type", user.get("eps_type"))
@@ -593,7 +595,8 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
         if method in STARTED_FROM_BOX_MODES or eps_type in DAVIDSON:
             columns = start.T if earlier is None else np.column_stack([start, earlier]).T
         elif method == "krylovschur" or eps_type is not None:
-            columns = [_one_start(run, start, earlier)]
+            weighted[name] = _krylov_columns(run, start, earlier)
+            columns = [residual_weighted(*weighted[name])]
         else:
             continue
         out[name] = []
@@ -602,13 +605,13 @@ def _warm_initial(run: _Run, methods: dict) -> dict:
             v.setArray(np.ascontiguousarray(column))
             out[name].append(v)
     run.starts, run.earlier_starts = {}, {}
-    return out
+    return out, weighted
 
 
-def _one_start(run: _Run, start: np.ndarray, earlier: np.ndarray | None) -> np.ndarray:
-    """The one vector a Krylov–Schur solve starts from: the carried vectors (extrapolated in time
-    when the snapshot before is carried too and every particle matched by identity), each weighted
-    by the inverse of its relative residual on this snapshot's operator (``warm.residual_weighted``)."""
+def _krylov_columns(run: _Run, start: np.ndarray, earlier: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(columns, relative residuals) of a Krylov–Schur solve's start: the carried vectors
+    (extrapolated in time when the snapshot before is carried too and every particle matched by
+    identity) and each one's relative residual on this snapshot's operator (one product each)."""
     if earlier is not None and run.all_by_identity:
         dot = lambda a, b: run.comm.allreduce(float(a @ b), op=MPI.SUM)  # noqa: E731
         start = np.column_stack([extrapolated(start[:, j], earlier[:, j], dot)
@@ -619,7 +622,7 @@ def _one_start(run: _Run, start: np.ndarray, earlier: np.ndarray | None) -> np.n
         x.setArray(np.ascontiguousarray(column))
         residuals.append(rayleigh_residual(run.operator, x))
     x.destroy()
-    return residual_weighted(start, np.asarray(residuals))
+    return start, np.asarray(residuals)
 
 
 def _carry(run: _Run) -> None:
