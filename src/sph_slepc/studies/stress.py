@@ -544,6 +544,7 @@ def probe_warm_lambda_max(ctx):
     from ..pipeline import run_case
 
     family, name = "plateau", probe_warm_lambda_max.probe_name
+    kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
     rows = []
     for n, jitter, volumes, tol in WARM_TOP_SERIES["quick" if ctx.quick else "heavy"]:
         x0 = Lattice(2, n, jitter=jitter, seed=n + int(100 * jitter)).positions(np.arange(n * n))
@@ -566,7 +567,6 @@ def probe_warm_lambda_max(ctx):
                 break
             previous = results.carried
             p = case.particles
-            kernel = make_kernel("wendland-c2", 2, 2.0, 1.0)
             positions = p.positions(np.arange(p.n_particles))
             if volumes:
                 dense = np.linalg.eigvalsh(dense_symmetrised(kernel, positions, p.volumes(np.arange(p.n_particles)),

@@ -41,9 +41,6 @@ from .eigen import NotConvergedError, merged_options, options_in_database, solve
 from .lanczos import LanczosError, lanczos_extremes
 
 WHICH = {"lambda_min": "smallest", "lambda_max": "largest"}
-#: The methods of an end solved by SLEPc (``SLEPC_OPTIONS``' and Krylov–Schur): those a
-#: ``ReducedStart`` applies to.
-SLEPC_ENDS = frozenset({"krylovschur", *SLEPC_OPTIONS})
 NAMES = {which: name for name, which in WHICH.items()}
 #: Repeats of a SLEPc solve with a tighter residual (from its last vector) when the error
 #: estimate misses the tolerance.
@@ -194,7 +191,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
         if name == "lambda_max" and preconditioner_mat is not None:  # before λ_max's basis exists
             preconditioner_mat.destroy()
         first = reduced.pop(name, None)
-        if first is not None and methods[name] not in SLEPC_ENDS:  # a SLEPc end's only
+        if first is not None and methods[name] not in SLEPC_OPTIONS:  # a SLEPc end's only
             for v in first.initial:
                 v.destroy()
             first = None
@@ -229,7 +226,7 @@ def solve_extremes(mat: PETSc.Mat, null_space: list, tol: float, methods: dict, 
                 else:
                     log(f"  {name}: the {first.nev} values from the previous snapshot's vectors are not kept: "
                         f"{why}; solved again for {wanted}")
-                    for v in [vector, *(space or [])] if vector is not None else space or []:
+                    for v in ([vector] if vector is not None else []) + (space or []):
                         v.destroy()
                     space = None if spaces is None else []
                     first = None
