@@ -74,6 +74,22 @@ def sisph_taylor_green_parameters(tf: float, pfreq: int, **more) -> dict:
     }
 
 
+def sisph_taylor_green_steps(**more) -> dict:
+    """The run of ``RUNS`` of the SISPH Taylor–Green to step 82 with an output at every step, steps
+    79 to 82 kept, without p (``more``: the example's options, e.g. ``perturb=0.1``, in its command
+    line and its provenance)."""
+    extra = [arg for key, value in more.items() for arg in (f"--{key}", repr(value))]
+    return {
+        "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
+        "args": ["--scheme", "sisph", "--nx", "101", "--re", "100", "--tf", repr(TG_STEPS_TF),
+                 "--timestep", repr(TG_DT_SISPH), "--pfreq", "1", *extra],
+        "output": "taylor_green",
+        "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
+        "arrays": {"fluid": FLUID_PROPS[:-1]},
+        "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1, **more),
+    }
+
+
 RUNS = {
     "taylor-green-sisph-2d-n101": {
         "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
@@ -87,26 +103,10 @@ RUNS = {
     # The same run's first 0.1 L/U with an output at every step: consecutive snapshots of a real
     # ISPH run, the warm starts' smoothly moving series (four of them, without p: the budget of a
     # few MB).
-    "taylor-green-sisph-2d-n101-steps": {
-        "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
-        "args": ["--scheme", "sisph", "--nx", "101", "--re", "100", "--tf", repr(TG_STEPS_TF),
-                 "--timestep", repr(TG_DT_SISPH), "--pfreq", "1"],
-        "output": "taylor_green",
-        "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
-        "arrays": {"fluid": FLUID_PROPS[:-1]},
-        "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1),
-    },
+    "taylor-green-sisph-2d-n101-steps": sisph_taylor_green_steps(),
     # The same from a perturbed lattice (the example's --perturb: each coordinate moved by a seeded
     # uniform [0, 0.1) dx): no symmetry of the flow's is left in the set.
-    "taylor-green-sisph-perturbed-2d-n101-steps": {
-        "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
-        "args": ["--scheme", "sisph", "--nx", "101", "--re", "100", "--tf", repr(TG_STEPS_TF),
-                 "--timestep", repr(TG_DT_SISPH), "--pfreq", "1", "--perturb", "0.1"],
-        "output": "taylor_green",
-        "keep": [count * TG_DT_SISPH for count in range(TG_STEPS_KEPT[0], TG_STEPS_KEPT[1] + 1)],
-        "arrays": {"fluid": FLUID_PROPS[:-1]},
-        "parameters": sisph_taylor_green_parameters(TG_STEPS_TF, 1, perturb=0.1),
-    },
+    "taylor-green-sisph-perturbed-2d-n101-steps": sisph_taylor_green_steps(perturb=0.1),
     "taylor-green-wcsph-2d-n101": {
         "example": "pysph.examples.taylor_green", "app": "TaylorGreen",
         "args": ["--scheme", "wcsph", "--nx", "101", "--re", "100", "--tf", "0.5",
